@@ -1,0 +1,114 @@
+"""Controller settings (config side) and the kernel arguments they build (model-spec section 3).
+
+``type`` selects the controller:
+
+* ``none``: d^c = d, the uncompensated plant;
+* ``im``: inverse nominal model G0^-1 (spec 3.1);
+* ``aem_ac``: IM + additive-error-model term, FIR parameters by Kalman filter (spec 3.2-3.3);
+* ``proposed``: AEM-AC + PI on xi = d - d^m added to the command (spec 3.4).
+"""
+
+from typing import Annotated, Literal, Optional, Union
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from .kernels import controllers as K
+from .nominal import NominalSpec, Table4Nominal, im_weights, inverse_coefficients, zoh_state_space
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class NoneController(_Frozen):
+    type: Literal["none"]
+
+
+class ImController(_Frozen):
+    type: Literal["im"]
+    nominal: NominalSpec = Table4Nominal(paper_table4=2)
+    spacing: int = Field(1, ge=1, description="backward-difference spacing L [ticks]")
+
+
+class AemAcController(ImController):
+    type: Literal["aem_ac"]
+    q: int = Field(4, ge=2, le=5, description="additive-error FIR parameter count")
+    x0: Optional[list[float]] = Field(None, description="initial estimate (length q); default zeros")
+    P0: Union[float, list[float]] = Field(1.0, description="initial covariance: scalar * I, or its diagonal")
+    R: float = Field(1e-4, gt=0, description="measurement-noise variance [m^2]")
+    regressor: Literal["ahead", "causal"] = "ahead"
+
+    @model_validator(mode="after")
+    def _lengths(self):
+        if self.x0 is not None and len(self.x0) != self.q:
+            raise ValueError(f"x0: expected {self.q} values (q), found {len(self.x0)}")
+        if isinstance(self.P0, list):
+            if len(self.P0) != self.q:
+                raise ValueError(f"P0: expected {self.q} diagonal values (q), found {len(self.P0)}")
+            if any(v <= 0 for v in self.P0):
+                raise ValueError("P0: expected positive diagonal values")
+        elif self.P0 <= 0:
+            raise ValueError(f"P0: expected a positive value, found {self.P0}")
+        return self
+
+
+class ProposedController(AemAcController):
+    type: Literal["proposed"]
+    kp: float = Field(2.0, description="proportional gain K_p [-]")
+    ki: float = Field(1.0, description="integral gain K_I (1/s for integral 'dt', per tick for 'raw')")
+    integral: Literal["dt", "raw"] = Field(
+        "dt", description="dt: S_k = S_k-1 + xi dt (default, spec 3.4); raw: S_k = S_k-1 + xi"
+    )
+
+
+ControllerSpec = Annotated[
+    Union[NoneController, ImController, AemAcController, ProposedController], Field(discriminator="type")
+]
+
+CODES = {"none": K.CTRL_NONE, "im": K.CTRL_IM, "aem_ac": K.CTRL_AEM_AC, "proposed": K.CTRL_PROPOSED}
+CONTROLLER_TYPES = tuple(CODES)
+
+
+def n_params(spec) -> int:
+    """Length of the estimated-parameter vector (0 when nothing is estimated)."""
+    return spec.q if isinstance(spec, AemAcController) else 0
+
+
+def build_controller(spec, fs: float, n_ticks: int):
+    """Kernel arguments (CtrlConsts, CtrlArrays) for a validated controller spec."""
+    if isinstance(spec, ImController):
+        num, den = spec.nominal.transfer_function()
+        w = im_weights(inverse_coefficients(num, den), fs, spec.spacing)
+        An, Bn, Cn = zoh_state_space(num, den, fs)
+        L = spec.spacing
+    else:
+        w, An, Bn, Cn, L = np.zeros(1), np.zeros((1, 1)), np.zeros(1), np.zeros(1), 1
+
+    q = n_params(spec) or 1
+    xhat = np.zeros(q)
+    P = np.eye(q)
+    R, regressor, kp, ki, istep = 1.0, K.REGRESSOR_AHEAD, 0.0, 0.0, 1.0
+    if isinstance(spec, AemAcController):
+        if spec.x0 is not None:
+            xhat[:] = spec.x0
+        P = np.diag(np.asarray(spec.P0, float)) if isinstance(spec.P0, list) else spec.P0 * np.eye(q)
+        R = spec.R
+        regressor = K.REGRESSOR_CAUSAL if spec.regressor == "causal" else K.REGRESSOR_AHEAD
+    if isinstance(spec, ProposedController):
+        kp, ki = spec.kp, spec.ki
+        istep = 1.0 / fs if spec.integral == "dt" else 1.0
+
+    consts = K.CtrlConsts(
+        code=CODES[spec.type], L=int(L), q=int(q), R=float(R), regressor=int(regressor),
+        kp=float(kp), ki=float(ki), integral_step=float(istep),
+    )
+    n = len(Cn)
+    arrays = K.CtrlArrays(
+        im_w=np.ascontiguousarray(w, dtype=np.float64), An=An, Bn=Bn, Cn=Cn,
+        z=np.zeros(n), z_next=np.zeros(n),
+        xhat=xhat, P=np.ascontiguousarray(P, dtype=np.float64), h=np.zeros(q), Ph=np.zeros(q), S=np.zeros(1),
+        dc=np.zeros(n_ticks), dff=np.zeros(n_ticks), r=np.zeros(n_ticks), da=np.zeros(n_ticks),
+        dfb=np.zeros(n_ticks), xhat_hist=np.zeros((n_ticks, q)),
+    )
+    return consts, arrays

@@ -1,0 +1,98 @@
+"""Tracking indicators J1-J3 (paper eq. 21, model-spec 4.1), as named floats.
+
+Profiles:
+
+* ``seed`` (default): the paper's definitions. J1 = argmax_h sum_k d_k d^m_{k+h} over
+  |h| <= max lag (h > 0 is a lag of d^m behind d); J2 = RMS ratio; J3 = peak ratio.
+* ``silva2020``: the RTHS benchmark's evaluation (Silva et al. 2020): J1 maximises the
+  correlation coefficient over lags 0..max lag only; J2 uses mean-removed standard deviations.
+"""
+
+from typing import Literal, Optional
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+PROFILES = ("seed", "silva2020")
+
+
+class Window(BaseModel):
+    """Evaluation window [start_s, end_s) in seconds; ``end_s: null`` is the end of the record."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    start_s: float = Field(0.0, ge=0)
+    end_s: Optional[float] = Field(None, gt=0)
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        if self.end_s is not None and self.end_s <= self.start_s:
+            raise ValueError(f"end_s: expected > start_s ({self.start_s}), found {self.end_s}")
+        return self
+
+
+class IndicatorSettings(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    profile: Literal["seed", "silva2020"] = "seed"
+    window: Window = Window()
+    max_lag_ms: float = Field(50.0, gt=0, description="J1 lag search range [ms]")
+
+
+def window_slice(n, fs, window: Window):
+    i0 = int(round(window.start_s * fs))
+    i1 = n if window.end_s is None else min(n, int(round(window.end_s * fs)))
+    if i1 - i0 < 2:
+        raise ValueError(f"evaluation window [{window.start_s}, {window.end_s}) s holds fewer than 2 samples")
+    return slice(i0, i1)
+
+
+def delay_samples(d, dm, max_lag, nonnegative=False, coefficient=False):
+    """Lag h (samples) maximising sum_k d_k dm_{k+h} (or the correlation coefficient).
+
+    Ties go to the smallest |h| (then the negative one): a flat correlation reports 0.
+    """
+    d = np.asarray(d, float)
+    dm = np.asarray(dm, float)
+    n = len(d)
+    max_lag = min(int(max_lag), n - 2)
+    lags = range(0 if nonnegative else -max_lag, max_lag + 1)
+    best_h, best = 0, -np.inf
+    for h in sorted(lags, key=lambda h: (abs(h), h)):
+        if h >= 0:
+            a, b = d[: n - h], dm[h:]
+        else:
+            a, b = d[-h:], dm[: n + h]
+        if coefficient:
+            sa, sb = np.std(a), np.std(b)
+            val = np.mean((a - a.mean()) * (b - b.mean())) / (sa * sb) if sa > 0 and sb > 0 else -np.inf
+        else:
+            val = float(np.dot(a, b))
+        if val > best:
+            best, best_h = val, h
+    return best_h
+
+
+def tracking_indicators(d, dm, fs, settings: IndicatorSettings = IndicatorSettings()):
+    """J1-J3 of measured ``dm`` against desired ``d`` (metres), over the settings' window.
+
+    Returns
+    -------
+    dict with ``j1_delay_ms`` (lag of d^m behind d, ms), ``j2_nrms_pct``, ``j3_peak_pct``.
+    NaN where undefined (a zero desired signal).
+    """
+    d = np.asarray(d, float)
+    dm = np.asarray(dm, float)
+    sl = window_slice(len(d), fs, settings.window)
+    d, dm = d[sl], dm[sl]
+    e = d - dm
+    max_lag = int(round(settings.max_lag_ms * 1e-3 * fs))
+    if settings.profile == "seed":
+        h = delay_samples(d, dm, max_lag)
+        den = np.sqrt(np.sum(d * d))
+        j2 = 100.0 * np.sqrt(np.sum(e * e)) / den if den > 0 else np.nan
+    else:
+        h = delay_samples(d, dm, max_lag, nonnegative=True, coefficient=True)
+        den = np.std(d)
+        j2 = 100.0 * np.std(e) / den if den > 0 else np.nan
+    peak = np.max(np.abs(d))
+    j3 = 100.0 * np.max(np.abs(e)) / peak if peak > 0 else np.nan
+    return {"j1_delay_ms": 1e3 * h / fs, "j2_nrms_pct": float(j2), "j3_peak_pct": float(j3)}

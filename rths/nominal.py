@@ -1,0 +1,99 @@
+"""Nominal models G0 and what the controllers derive from them (model-spec 3.1-3.2).
+
+An all-pole nominal model is ``G0 = b0 / (s^n + a_{n-1} s^{n-1} + ... + a_0)``. Its inverse
+is ``u = sum_j c_j t^(j)`` with ``c_j = a_j / b0`` (a_n = 1), applied in discrete time with
+causal backward differences of spacing ``L`` ticks.
+"""
+
+from math import comb
+from typing import Annotated, Literal, Union
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from scipy import signal as sps
+
+# Paper Table 4, "Nominal model" column: (numerator, denominator), highest power first.
+PAPER_TABLE4 = {
+    1: ([48.66], [1.0, 45.36]),
+    2: ([9921.0], [1.0, 201.6, 9924.0]),
+    3: ([7.584e6], [1.0, 763.7, 1.561e5, 7.586e6]),
+    4: ([1.993e10], [1.0, 2628.0, 2.009e6, 4.1e8, 1.993e10]),
+}
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Table4Nominal(_Frozen):
+    """``nominal: {paper_table4: N}``: the paper's Table 4 G0 of order N (1-4)."""
+
+    paper_table4: Literal[1, 2, 3, 4]
+
+    def transfer_function(self):
+        num, den = PAPER_TABLE4[self.paper_table4]
+        return list(num), list(den)
+
+
+class ExplicitNominal(_Frozen):
+    """``nominal: {numerator: [b0], denominator: [1, a_{n-1}, ..., a_0]}`` (highest power first)."""
+
+    numerator: list[float] = Field(min_length=1, max_length=1)
+    denominator: list[float] = Field(min_length=2, max_length=5)
+
+    @field_validator("denominator")
+    @classmethod
+    def _monic_stable(cls, den):
+        if den[0] == 0:
+            raise ValueError("expected a non-zero leading coefficient, found 0")
+        return den
+
+    @model_validator(mode="after")
+    def _nonzero_gain(self):
+        if self.numerator[0] == 0:
+            raise ValueError("numerator: expected a non-zero gain b0, found 0")
+        return self
+
+    def transfer_function(self):
+        lead = self.denominator[0]
+        return [self.numerator[0] / lead], [c / lead for c in self.denominator]
+
+
+NominalSpec = Annotated[Union[Table4Nominal, ExplicitNominal], Field(union_mode="smart")]
+
+
+def inverse_coefficients(num, den):
+    """``c_j = a_j / b0`` for j = 0..n (lowest derivative first), ``a_n = 1``."""
+    b0 = float(num[-1])
+    den = np.asarray(den, dtype=float) / den[0]
+    return den[::-1] / b0
+
+
+def im_weights(c, fs, L):
+    """Backward-difference weights: ``w_i = sum_{j>=i} c_j (-1)^i binom(j, i) / Delta^j``.
+
+    Parameters
+    ----------
+    c : (n+1,) inverse coefficients, lowest derivative first.
+    fs : controller rate [Hz].
+    L : tap spacing [ticks]; Delta = L / fs.
+    """
+    n = len(c) - 1
+    delta = L / fs
+    w = np.zeros(n + 1)
+    for i in range(n + 1):
+        w[i] = sum(c[j] * (-1) ** i * comb(j, i) / delta**j for j in range(i, n + 1))
+    return w
+
+
+def zoh_state_space(num, den, fs):
+    """ZOH discretisation of G0 at ``fs``: (A_n, B_n, C_n) with ``d0_k = C_n z_k`` (spec 3.2)."""
+    A, B, C, D = sps.tf2ss(num, den)
+    Ad, Bd, Cd, Dd, _ = sps.cont2discrete((A, B, C, D), 1.0 / fs, method="zoh")
+    if abs(float(np.ravel(Dd)[0])) > 0:
+        raise ValueError("nominal model must be strictly proper")
+    return (
+        np.ascontiguousarray(Ad, dtype=np.float64),
+        np.ascontiguousarray(np.ravel(Bd), dtype=np.float64),
+        np.ascontiguousarray(np.ravel(Cd), dtype=np.float64),
+    )

@@ -1,0 +1,127 @@
+"""Plant parameters (model-spec sections 1-2, Tables 1-2 of the paper) and their kernel form.
+
+Values are SI; Table 1's per-kPa quantities are converted as model-spec section 0 explains.
+"""
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from .kernels.plant import PlantConsts
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class ActuatorParams(_Frozen):
+    """Servo-hydraulic actuator, eqs. A1-A6 (paper Table 1; m and c_p calibrated, spec 5.2)."""
+
+    CF: float = Field(78.4, gt=0, description="conversion factor, command and LVDT [V/m]")
+    GP: float = Field(3.0, ge=0, description="servo proportional gain [-]")
+    GD: float = Field(0.0, ge=0, description="servo derivative gain [s]")
+    x_vmax: float = Field(2.79e-3, gt=0, description="main-spool stroke [m]")
+    K_vp: float = Field(1.06e-5, gt=0, description="pilot valve flow gain [m^3/(s V)]")
+    tau_vp: float = Field(1.4e-3, gt=0, description="pilot time constant [s]")
+    A_v: float = Field(1.964e-4, gt=0, description="main-stage spool area [m^2]")
+    K3: float = Field(3579.13, gt=0, description="spool LVDT sensitivity [V/m]")
+    K_v: float = Field(1.64e-2, gt=0, description="flow gain at full stroke, no load [m^3/s]")
+    p_s: float = Field(1.9e7, gt=0, description="supply pressure [Pa]")
+    C_l: float = Field(1.3e-11, ge=0, description="leakage coefficient [m^3/(s Pa)]")
+    K_a: float = Field(7.56e-13, gt=0, description="compressibility V_t/(4 beta_e) [m^3/Pa]")
+    A: float = Field(8.212e-3, gt=0, description="piston area [m^2]")
+    m: float = Field(80.0, gt=0, description="moving mass (calibrated, spec 5.2) [kg]")
+    c_p: float = Field(0.0, ge=0, description="piston viscous damping [N s/m]")
+
+
+class DamperParams(_Frozen):
+    """Bouc-Wen MR damper, spec 2.1 (paper eq. 16 corrected, Table 2; i and i_max per spec 2.2)."""
+
+    C: float = Field(5000.0, ge=0, description="Bouc-Wen C [1/m]")
+    beta: float = Field(200.0, ge=0, description="Bouc-Wen beta [1/m]")
+    gamma: float = Field(200.0, ge=0, description="Bouc-Wen gamma [1/m]")
+    n: float = Field(2.0, ge=1, description="Bouc-Wen exponent [-]")
+    zeta_a: float = Field(4250.0, description="zeta(i) = zeta_a + zeta_b (i - 1.2 i_max)^2 [N]")
+    zeta_b: float = Field(-27.78, description="[N/A^2]")
+    lambda_a: float = Field(1400.0, description="lambda(i) = lambda_a + lambda_b i [N s/m]")
+    lambda_b: float = Field(1000.0, description="[N s/(m A)]")
+    i: float = Field(0.0, ge=0, description="current (calibrated, spec 5.2) [A]")
+    i_max: float = Field(10.0, gt=0, description="maximum current (inferred, spec 2.2) [A]")
+    enabled: bool = Field(True, description="false removes the damper (no force)")
+
+    @property
+    def zeta(self) -> float:
+        return self.zeta_a + self.zeta_b * (self.i - 1.2 * self.i_max) ** 2
+
+    @property
+    def lam(self) -> float:
+        return self.lambda_a + self.lambda_b * self.i
+
+
+class PlantParams(_Frozen):
+    """The control plant: actuator, damper and the divergence bound."""
+
+    actuator: ActuatorParams = ActuatorParams()
+    damper: DamperParams = DamperParams()
+    stroke_limit: float = Field(0.125, gt=0, description="|d^m| beyond this is a divergence [m]")
+
+
+def plant_consts(p: PlantParams) -> PlantConsts:
+    """Kernel constants from validated parameters."""
+    a, dmp = p.actuator, p.damper
+    on = 1.0 if dmp.enabled else 0.0
+    return PlantConsts(
+        gp_cf=a.GP * a.CF,
+        gd_cf=a.GD * a.CF,
+        x_vmax=a.x_vmax,
+        K_vp=a.K_vp,
+        tau_vp=a.tau_vp,
+        A_v=a.A_v,
+        K3=a.K3,
+        K_v=a.K_v,
+        p_s=a.p_s,
+        C_l=a.C_l,
+        K_a=a.K_a,
+        A=a.A,
+        m=a.m,
+        c_p=a.c_p,
+        C_bw=dmp.C,
+        beta=dmp.beta,
+        gamma=dmp.gamma,
+        n_bw=dmp.n,
+        zeta=on * dmp.zeta,
+        lam=on * dmp.lam,
+    )
+
+
+def linearised_unloaded_massless_tf(a: ActuatorParams):
+    """G(s) = K w_sv / tau / (s^3 + s^2/tau + (w_sv/tau) s + K w_sv/tau), spec 1.2.
+
+    Returns (num, den) with highest power first. Valid with no damper, m, K_a, C_l -> 0.
+    """
+    K = a.GP * a.CF * a.K_v / (a.K3 * a.x_vmax * a.A)
+    w_sv = a.K3 * a.K_vp / a.A_v
+    tau = a.tau_vp
+    return [K * w_sv / tau], [1.0, 1.0 / tau, w_sv / tau, K * w_sv / tau]
+
+
+def linearised_state_space(p: PlantParams):
+    """Linearisation of eqs. A1-A6 at rest, damper viscous term only (E_v frozen at 0).
+
+    States (q_p, x_v, p_L, x, v); input x_c; output x. With the damper disabled this is the
+    "linearised, unloaded plant" of spec 1.2 including mass and compressibility.
+    Returns (A, B, C, D) as nested lists.
+    """
+    a = p.actuator
+    lam = p.damper.lam if p.damper.enabled else 0.0
+    kq = a.K_v / a.x_vmax  # dQ_L/dx_v at p_L = 0
+    A = [
+        [-1 / a.tau_vp, -a.K_vp * a.K3 / a.tau_vp, 0.0, -a.K_vp * a.GP * a.CF / a.tau_vp,
+         -a.K_vp * a.GD * a.CF / a.tau_vp],
+        [1 / a.A_v, 0.0, 0.0, 0.0, 0.0],
+        [0.0, kq / a.K_a, -a.C_l / a.K_a, 0.0, -a.A / a.K_a],
+        [0.0, 0.0, 0.0, 0.0, 1.0],
+        [0.0, 0.0, a.A / a.m, 0.0, -(a.c_p + lam) / a.m],
+    ]
+    B = [[a.K_vp * a.GP * a.CF / a.tau_vp], [0.0], [0.0], [0.0], [0.0]]
+    C = [[0.0, 0.0, 0.0, 1.0, 0.0]]
+    D = [[0.0]]
+    return A, B, C, D

@@ -1,0 +1,120 @@
+"""Desired-displacement signals for tracking studies (all in metres, sampled at f_s).
+
+A signal of duration T has ``round(T f_s)`` samples at ``t_k = k / f_s``.
+"""
+
+import csv
+import math
+from pathlib import Path
+from typing import Annotated, Literal, Optional, Union
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from .errors import InputFileError
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class SineSignal(_Frozen):
+    """``A sin(2 pi f t)``, optionally multiplied by a cosine ramp-in of ``ramp_s`` seconds."""
+
+    type: Literal["sine"]
+    frequency_hz: float = Field(gt=0)
+    amplitude_m: float = Field(gt=0)
+    duration_s: float = Field(gt=0)
+    ramp_s: float = Field(0.0, ge=0, description="cosine ramp-in length [s]; 0 = abrupt start")
+
+    def generate(self, fs: float) -> np.ndarray:
+        t = _time(self.duration_s, fs)
+        return _ramp(t, self.ramp_s) * self.amplitude_m * np.sin(2 * np.pi * self.frequency_hz * t)
+
+
+class ChirpSignal(_Frozen):
+    """Linear chirp ``A sin(2 pi (f0 t + (f1 - f0) t^2 / (2 T)))`` (spec 5.1), sine start."""
+
+    type: Literal["chirp"]
+    f0_hz: float = Field(gt=0)
+    f1_hz: float = Field(gt=0)
+    amplitude_m: float = Field(gt=0)
+    duration_s: float = Field(gt=0)
+    ramp_s: float = Field(0.0, ge=0, description="cosine ramp-in length [s]")
+
+    def phase(self, t):
+        rate = (self.f1_hz - self.f0_hz) / self.duration_s
+        return 2 * np.pi * (self.f0_hz * t + 0.5 * rate * t * t)
+
+    def generate(self, fs: float) -> np.ndarray:
+        t = _time(self.duration_s, fs)
+        return _ramp(t, self.ramp_s) * self.amplitude_m * np.sin(self.phase(t))
+
+
+class CsvSignal(_Frozen):
+    """A displacement history from a CSV file with columns time [s], displacement [m].
+
+    A non-numeric first line is taken as a header. The history is linearly interpolated
+    onto the f_s grid from its first time stamp to its last (``duration_s`` cuts it shorter).
+    A relative ``path`` is taken from the config file's folder.
+    """
+
+    type: Literal["csv"]
+    path: str
+    scale: float = Field(1.0, description="multiplies the displacement (e.g. 1e-3 for mm files)")
+    duration_s: Optional[float] = Field(None, gt=0)
+
+    def generate(self, fs: float, base_dir: Path = Path(".")) -> np.ndarray:
+        t, x = read_displacement_csv(resolve(self.path, base_dir))
+        t = t - t[0]
+        T = t[-1] if self.duration_s is None else min(self.duration_s, t[-1])
+        n = int(math.floor(T * fs + 1e-9)) + 1
+        grid = np.arange(n) / fs
+        return self.scale * np.interp(grid, t, x)
+
+
+SignalSpec = Annotated[Union[SineSignal, ChirpSignal, CsvSignal], Field(discriminator="type")]
+
+
+def resolve(path: str, base_dir: Path) -> Path:
+    p = Path(path).expanduser()
+    return p if p.is_absolute() else Path(base_dir) / p
+
+
+def _time(duration_s, fs):
+    return np.arange(int(round(duration_s * fs))) / fs
+
+
+def _ramp(t, ramp_s):
+    if ramp_s <= 0:
+        return np.ones_like(t)
+    return np.where(t < ramp_s, 0.5 * (1 - np.cos(np.pi * t / ramp_s)), 1.0)
+
+
+def read_displacement_csv(path: Path):
+    """Read (time [s], displacement [m]) from a two-column CSV; errors name file and line."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputFileError(path, "file not found (expected a CSV of time_s, displacement_m)")
+    times, values = [], []
+    with open(path, newline="") as fh:
+        for lineno, row in enumerate(csv.reader(fh), start=1):
+            if not row or all(not c.strip() for c in row):
+                continue
+            if len(row) < 2:
+                raise InputFileError(path, f"expected 2 columns (time, displacement), found {len(row)}", lineno)
+            try:
+                t, x = float(row[0]), float(row[1])
+            except ValueError:
+                if not times and lineno == 1:
+                    continue  # header
+                raise InputFileError(path, f"expected numbers, found {row[0]!r}, {row[1]!r}", lineno) from None
+            if not (math.isfinite(t) and math.isfinite(x)):
+                raise InputFileError(path, "expected finite numbers, found NaN or inf", lineno)
+            if times and t <= times[-1]:
+                raise InputFileError(path, f"time must increase, found {t} after {times[-1]}", lineno)
+            times.append(t)
+            values.append(x)
+    if len(times) < 2:
+        raise InputFileError(path, f"expected at least 2 samples, found {len(times)}")
+    return np.asarray(times), np.asarray(values)
