@@ -9,7 +9,7 @@ from math import comb
 from typing import Annotated, Literal, Union
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, field_validator, model_validator
 from scipy import signal as sps
 
 # Paper Table 4, "Nominal model" column: (numerator, denominator), highest power first.
@@ -59,7 +59,25 @@ class ExplicitNominal(_Frozen):
         return [self.numerator[0] / lead], [c / lead for c in self.denominator]
 
 
-NominalSpec = Annotated[Union[Table4Nominal, ExplicitNominal], Field(union_mode="smart")]
+def _nominal_kind(value):
+    # pick the member by its key, so that an error names one form, not every alternative
+    if isinstance(value, dict):
+        if "paper_table4" in value:
+            return "table4"
+        if "numerator" in value or "denominator" in value:
+            return "explicit"
+        return None
+    return "table4" if isinstance(value, Table4Nominal) else "explicit"
+
+
+NominalSpec = Annotated[
+    Union[Annotated[Table4Nominal, Tag("table4")], Annotated[ExplicitNominal, Tag("explicit")]],
+    Discriminator(
+        _nominal_kind,
+        custom_error_type="nominal_form",
+        custom_error_message="expected {paper_table4: 1-4} or {numerator: [b0], denominator: [1, ...]}",
+    ),
+]
 
 
 def inverse_coefficients(num, den):

@@ -1,0 +1,309 @@
+"""The study configuration: one frozen, typed schema and one entry point, :func:`load_study`.
+
+A study YAML names signals and controllers; every (signal, controller) pair is a run, and an
+optional ``sweep`` of dotted keys multiplies them (cartesian product). All problems of a file
+are reported at once as ``FILE:LINE: dotted.path: message``.
+"""
+
+import copy
+import hashlib
+import itertools
+import json
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from .controllers import CONTROLLER_TYPES, ControllerSpec
+from .errors import ConfigError, InputFileError
+from .indicators import IndicatorSettings
+from .plant import PlantParams
+from .signals import CsvSignal, SignalSpec, read_displacement_csv, resolve
+from .yamlio import load_with_lines, parse_scalar
+
+NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
+
+
+class StudyConfig(BaseModel):
+    """A tracking study (see README, "Config reference")."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    study: str = Field(pattern=NAME_PATTERN, description="name; results go to DIR/<study>/")
+    kind: Literal["tracking"] = "tracking"
+    description: str = ""
+    sample_rate_hz: float = Field(1024.0, gt=0, description="controller rate f_s [Hz]")
+    substeps: int = Field(16, ge=1, le=4096, description="RK4 plant sub-steps per controller tick")
+    plant: PlantParams = PlantParams()
+    indicators: IndicatorSettings = IndicatorSettings()
+    signals: dict[str, SignalSpec] = Field(min_length=1)
+    controllers: dict[str, ControllerSpec] = Field(min_length=1)
+    sweep: dict[str, list[Any]] = Field(default_factory=dict, description="dotted key -> values")
+    save_histories: bool = False
+
+    @field_validator("signals", "controllers")
+    @classmethod
+    def _names(cls, v):
+        import re
+
+        for name in v:
+            if not re.match(NAME_PATTERN, name):
+                raise ValueError(f"name {name!r}: expected letters, digits, '_', '.', '-'")
+        return v
+
+    @field_validator("sweep")
+    @classmethod
+    def _sweep_values(cls, v):
+        for key, values in v.items():
+            if not values:
+                raise ValueError(f"{key}: expected a non-empty list of values")
+        return v
+
+
+class Study:
+    """A loaded, validated study: the config, its source, and the expanded runs."""
+
+    def __init__(self, config: StudyConfig, raw: dict, source: str, base_dir: Path, runs: list):
+        self.config = config
+        self.raw = raw
+        self.source = source
+        self.base_dir = base_dir
+        self.runs = runs
+
+    @property
+    def name(self):
+        return self.config.study
+
+
+# --------------------------------------------------------------------------------------------
+# loading and error reporting
+
+
+def _fill_controller_types(raw):
+    """A controller named after a type may omit ``type`` (``controllers: {im: {}}``)."""
+    ctrls = raw.get("controllers") if isinstance(raw, dict) else None
+    if isinstance(ctrls, dict):
+        for name, spec in list(ctrls.items()):
+            if spec is None:
+                spec = ctrls[name] = {}
+            if isinstance(spec, dict) and "type" not in spec and name in CONTROLLER_TYPES:
+                spec["type"] = name
+
+
+def _clean_path(raw, loc):
+    """Map a pydantic error location onto the data: drop union tags that are not keys."""
+    node, path = raw, []
+    for i, part in enumerate(loc):
+        if isinstance(node, dict) and part in node:
+            node = node[part]
+        elif isinstance(node, list) and isinstance(part, int) and part < len(node):
+            node = node[part]
+        elif isinstance(part, str) and (part in UNION_TAGS or (i < len(loc) - 1 and part[:1].isupper())):
+            continue  # a discriminator tag or a model name inside the location
+        else:
+            node = None
+        path.append(part)
+    return tuple(path)
+
+
+UNION_TAGS = set(CONTROLLER_TYPES) | {"sine", "chirp", "csv", "table4", "explicit"}
+
+
+SET_LINE = "--set"  # marks a value that came from the command line
+
+
+def _where(source, line):
+    if line == SET_LINE:
+        return f"{source} (--set)"
+    return f"{source}:{line}" if line else source
+
+
+def _line_of(lines, path):
+    for n in range(len(path), 0, -1):
+        if path[:n] in lines:
+            return lines[path[:n]]
+    return None
+
+
+def _format_error(err):
+    msg = err["msg"]
+    if msg.startswith("Value error, "):
+        msg = msg[len("Value error, "):]
+    if err["type"] not in ("missing", "extra_forbidden") and "input" in err:
+        inp = err["input"]
+        if isinstance(inp, (int, float, str, bool)) or inp is None:
+            msg += f" (found {inp!r})"
+    if err["type"] == "extra_forbidden":
+        msg = "unknown key"
+    return msg
+
+
+def _validation_issues(exc: ValidationError, raw, lines, source, prefix=""):
+    issues = []
+    for err in exc.errors():
+        path = _clean_path(raw, err["loc"])
+        dotted = ".".join(map(str, path)) or "<top>"
+        where = _where(source, _line_of(lines, path))
+        issues.append((f"{prefix}{where}: {dotted}", _format_error(err)))
+    return issues
+
+
+def set_dotted(data: dict, dotted: str, value):
+    """Set ``data[a][b][c] = value`` for ``dotted = 'a.b.c'``, creating mappings as needed."""
+    parts = dotted.split(".")
+    node = data
+    for part in parts[:-1]:
+        if not isinstance(node.get(part), dict):
+            node[part] = {}
+        node = node[part]
+    node[parts[-1]] = value
+
+
+def _check_sweep_targets(raw, lines, source):
+    issues = []
+    for key in (raw.get("sweep") or {}) if isinstance(raw.get("sweep"), dict) else {}:
+        parts = str(key).split(".")
+        where = f"{_where(source, _line_of(lines, ('sweep', key)))}: sweep.{key}"
+        if parts[0] == "sweep" or parts[0] == "study":
+            issues.append((where, f"cannot sweep {parts[0]!r}"))
+        elif parts[0] in ("signals", "controllers"):
+            names = raw.get(parts[0]) or {}
+            if len(parts) < 3:
+                issues.append((where, f"expected {parts[0]}.NAME.FIELD"))
+            elif parts[1] not in names:
+                issues.append((where, f"no {parts[0][:-1]} named {parts[1]!r} (have: {', '.join(names)})"))
+    return issues
+
+
+def _check_signal_files(raw, lines, source, base_dir):
+    """Every CSV signal file is read once before any run, so a bad file fails early."""
+    issues = []
+    sigs = raw.get("signals")
+    for name, spec in (sigs.items() if isinstance(sigs, dict) else []):
+        if isinstance(spec, dict) and spec.get("type") == "csv" and isinstance(spec.get("path"), str):
+            try:
+                read_displacement_csv(resolve(spec["path"], base_dir))
+            except InputFileError as exc:
+                where = _where(source, _line_of(lines, ("signals", name, "path")))
+                issues.append((f"{where}: signals.{name}.path", str(exc)))
+    return issues
+
+
+def _issue_order(issue):
+    # by line number where there is one; command-line and file-level problems last
+    head = issue[0].split(": ")[0]
+    tail = head.rsplit(":", 1)[-1]
+    return (0, int(tail)) if tail.isdigit() else (1, 0)
+
+
+def load_study(path, overrides: list[str] = ()) -> Study:
+    """Read, validate and expand a study config. Raises :class:`ConfigError` listing every issue."""
+    path = Path(path)
+    source = str(path)
+    if not path.is_file():
+        raise ConfigError([(source, "config file not found")])
+    raw, lines = load_with_lines(path.read_text(), source)
+    if not isinstance(raw, dict):
+        raise ConfigError([(f"{source}:1", "expected a mapping of study settings at the top level")])
+    issues = []
+    for item in overrides:
+        if "=" not in item:
+            issues.append((f"--set {item}", "expected dotted.key=value"))
+            continue
+        key, value = (part.strip() for part in item.split("=", 1))
+        if key.startswith("sweep."):  # sweep keys are dotted themselves
+            raw.setdefault("sweep", {})
+            if not isinstance(raw["sweep"], dict):
+                raw["sweep"] = {}
+            raw["sweep"][key[len("sweep."):]] = parse_scalar(value)
+            lines[("sweep", key[len("sweep."):])] = SET_LINE
+        else:
+            set_dotted(raw, key, parse_scalar(value))
+            lines[tuple(key.split("."))] = SET_LINE
+    _fill_controller_types(raw)
+    base_dir = path.parent
+    issues += _check_sweep_targets(raw, lines, source)
+    issues += _check_signal_files(raw, lines, source, base_dir)
+    try:
+        config = StudyConfig.model_validate(raw)
+    except ValidationError as exc:
+        issues += _validation_issues(exc, raw, lines, source)
+    if issues:
+        raise ConfigError(sorted(issues, key=_issue_order))
+    runs = expand_runs(config, raw, lines, source, base_dir)
+    return Study(config, raw, source, base_dir, runs)
+
+
+# --------------------------------------------------------------------------------------------
+# expansion into runs
+
+
+def _file_digest(path: Path, cache: dict):
+    if path not in cache:
+        cache[path] = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+    return cache[path]
+
+
+def run_id_of(params: dict) -> str:
+    """Stable id: a hash of the run's resolved parameters (canonical JSON)."""
+    blob = json.dumps(params, sort_keys=True, separators=(",", ":"), allow_nan=True)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def _axis_applies(key: str, signal: str, controller: str) -> bool:
+    parts = key.split(".")
+    if parts[0] == "signals":
+        return parts[1] == signal
+    if parts[0] == "controllers":
+        return parts[1] == controller
+    return True
+
+
+def expand_runs(config: StudyConfig, raw: dict, lines: dict, source: str, base_dir: Path):
+    """Every (sweep point, signal, controller) as a run dict; duplicates (same run_id) once."""
+    axes = list(config.sweep)
+    grids = [config.sweep[k] for k in axes]
+    runs, seen, issues, digests = [], set(), [], {}
+    for point in itertools.product(*grids) if axes else [()]:
+        if axes:
+            raw_c = copy.deepcopy(raw)
+            for key, value in zip(axes, point):
+                set_dotted(raw_c, key, value)
+            _fill_controller_types(raw_c)
+            try:
+                cfg = StudyConfig.model_validate(raw_c)
+            except ValidationError as exc:
+                label = ", ".join(f"{k}={v!r}" for k, v in zip(axes, point))
+                issues += _validation_issues(exc, raw_c, lines, source, prefix=f"[sweep {label}] ")
+                continue
+        else:
+            cfg = config
+        for sig_name, sig in cfg.signals.items():
+            sig_params = sig.model_dump(mode="json")
+            if isinstance(sig, CsvSignal):
+                # the file's content is part of the run's identity
+                sig_params["sha256"] = _file_digest(resolve(sig.path, base_dir), digests)
+            for ctrl_name, ctrl in cfg.controllers.items():
+                params = {
+                    "sample_rate_hz": cfg.sample_rate_hz,
+                    "substeps": cfg.substeps,
+                    "plant": cfg.plant.model_dump(mode="json"),
+                    "indicators": cfg.indicators.model_dump(mode="json"),
+                    "signal": sig_params,
+                    "controller": ctrl.model_dump(mode="json"),
+                }
+                rid = run_id_of(params)
+                if rid in seen:
+                    continue
+                seen.add(rid)
+                axis_values = {
+                    k: (v if _axis_applies(k, sig_name, ctrl_name) else None) for k, v in zip(axes, point)
+                }
+                runs.append({
+                    "run_id": rid, "study": cfg.study, "signal": sig_name, "controller": ctrl_name,
+                    "axes": axis_values, "params": params,
+                })
+    if issues:
+        # the same problem at many sweep points is reported once
+        raise ConfigError(list(dict.fromkeys(issues)))
+    return runs

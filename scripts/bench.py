@@ -1,0 +1,255 @@
+"""Speed benchmark of the closed-loop tracking kernel against a plain-C yardstick.
+
+Case: ``rths.kernels.tracking.run_tracking`` with the ``proposed`` controller (IM order 2 from
+paper Table 4, additive-error FIR q = 4 by Kalman filter, PI with K_p = 2, K_I = 1 on the
+'dt' integral, 'ahead' regressor, R = 1e-4, P0 = I, x0 = 0) tracking a 60 s, 5 mm,
+0.1-10 Hz linear chirp at 1024 Hz with 16 RK4 sub-steps per tick.
+
+Measured in one run:
+
+* numba compile time: a child process with a fresh, empty ``NUMBA_CACHE_DIR`` (cold
+  compile of every kernel), and the first call in this process (cache state reported);
+* best-of-N kernel time (arrays rebuilt for each repeat, only the kernel call timed);
+* best-of-N time of ``scripts/closed_loop.c`` (same loop and equations, built here with
+  gcc), whose d^m must equal the kernel's to 1e-9 m;
+* the pure-Python twin: the same kernel code with ``NUMBA_DISABLE_JIT=1`` (child process)
+  on the first second of the chirp.
+
+usage: python scripts/bench.py [--repeats N] [--quick] [--json PATH]
+"""
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+BUILD = HERE / "_build"
+C_SRC = HERE / "closed_loop.c"
+C_EXE = BUILD / "closed_loop"
+CFLAGS = ["-O3", "-march=native", "-std=c99", "-ffp-contract=off"]  # no FMA: numba fuses none either
+
+FS = 1024.0
+N_SUB = 16
+DURATION_S = 60.0
+TOL_M = 1e-9  # C vs numba, max |dm difference|
+
+
+def make_case(n_ticks=None):
+    """Desired chirp, controller spec and plant constants of the benchmark case."""
+    from rths.controllers import ProposedController
+    from rths.plant import PlantParams, plant_consts
+    from rths.signals import ChirpSignal
+
+    d = ChirpSignal(type="chirp", f0_hz=0.1, f1_hz=10.0, amplitude_m=5e-3, duration_s=DURATION_S).generate(FS)
+    if n_ticks is not None:
+        d = d[:n_ticks]
+    spec = ProposedController(type="proposed", nominal={"paper_table4": 2}, spacing=1, q=4, R=1e-4, P0=1.0,
+                              regressor="ahead", kp=2.0, ki=1.0, integral="dt")
+    plant = PlantParams()
+    return np.ascontiguousarray(d), spec, plant, plant_consts(plant)
+
+
+def run_kernel(d, spec, plant, P):
+    """One kernel call on freshly built arrays; returns (seconds, status, k_stop, dm)."""
+    from rths.controllers import build_controller
+    from rths.kernels.tracking import run_tracking
+
+    c, a = build_controller(spec, FS, len(d))
+    s = np.zeros(6)
+    dm = np.full(len(d), np.nan)
+    force = np.full(len(d), np.nan)
+    t0 = time.perf_counter()
+    status, k_stop = run_tracking(d, FS, N_SUB, P, float(plant.stroke_limit), c, a, s, dm, force)
+    return time.perf_counter() - t0, int(status), int(k_stop), dm
+
+
+# ---- child processes ---------------------------------------------------------------------
+
+def child_cold():
+    """Cold compile (the parent points NUMBA_CACHE_DIR at an empty folder)."""
+    t0 = time.perf_counter()
+    import rths.kernels.tracking  # noqa: F401
+    t_import = time.perf_counter() - t0
+    d, spec, plant, P = make_case()
+    t_first, *_ = run_kernel(d, spec, plant, P)
+    t_second, *_ = run_kernel(d, spec, plant, P)
+    print(json.dumps({"import_s": t_import, "first_call_s": t_first, "second_call_s": t_second}))
+
+
+def child_nojit(n_ticks):
+    """The kernel code run as plain Python (the parent sets NUMBA_DISABLE_JIT=1)."""
+    import numba
+
+    assert numba.config.DISABLE_JIT, "expected NUMBA_DISABLE_JIT=1"
+    d, spec, plant, P = make_case(n_ticks)
+    t, status, k_stop, dm = run_kernel(d, spec, plant, P)
+    print(json.dumps({"seconds": t, "status": status, "k_stop": k_stop, "n_ticks": n_ticks, "dm": dm.tolist()}))
+
+
+def run_child(args, env_extra):
+    env = dict(os.environ, **env_extra)
+    out = subprocess.run([sys.executable, __file__, *args], env=env, capture_output=True, text=True)
+    if out.returncode != 0:
+        sys.exit(f"child {args} failed:\n{out.stderr}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+# ---- the C yardstick -----------------------------------------------------------------------
+
+def build_c():
+    BUILD.mkdir(parents=True, exist_ok=True)
+    cmd = ["gcc", *CFLAGS, "-o", str(C_EXE), str(C_SRC), "-lm"]
+    t0 = time.perf_counter()
+    out = subprocess.run(cmd, capture_output=True, text=True)
+    if out.returncode != 0:
+        sys.exit(f"gcc failed: {' '.join(cmd)}\n{out.stderr}")
+    return " ".join(cmd), time.perf_counter() - t0
+
+
+def c_params(spec, plant, P, n_ticks):
+    """The flat float64 parameter vector that closed_loop.c reads (see its header)."""
+    from rths.controllers import build_controller
+
+    c, a = build_controller(spec, FS, n_ticks)
+    n, q = len(a.Cn), c.q
+    vals = [*map(float, P), float(plant.stroke_limit),
+            c.code, c.L, c.q, c.R, c.regressor, c.kp, c.ki, c.integral_step,
+            len(a.im_w), *a.im_w, n, *a.An.ravel(), *a.Bn, *a.Cn, *a.xhat[:q], *a.P[:q, :q].ravel()]
+    return np.asarray(vals, dtype=np.float64)
+
+
+def run_c(d, spec, plant, P, repeats):
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        c_params(spec, plant, P, len(d)).tofile(tmp / "params.bin")
+        d.astype(np.float64).tofile(tmp / "d.bin")
+        cmd = [str(C_EXE), str(tmp / "params.bin"), str(tmp / "d.bin"), repr(FS), str(N_SUB), str(repeats),
+               str(tmp / "dm.bin")]
+        out = subprocess.run(cmd, capture_output=True, text=True)
+        if out.returncode != 0:
+            sys.exit(f"closed_loop failed:\n{out.stderr}")
+        status, k_stop, best = out.stdout.split()
+        dm = np.fromfile(tmp / "dm.bin", dtype=np.float64)
+    return float(best), int(status), int(k_stop), dm
+
+
+# ---- main ----------------------------------------------------------------------------------
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--repeats", type=int, default=None, help="best-of-N repeats (default 10, --quick 3)")
+    ap.add_argument("--quick", action="store_true", help="3 repeats and a 0.25 s pure-Python twin")
+    ap.add_argument("--json", type=Path, default=None, help="also write the figures to this JSON file")
+    ap.add_argument("--_child", nargs="+", help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args._child:
+        return child_cold() if args._child[0] == "cold" else child_nojit(int(args._child[1]))
+
+    repeats = args.repeats or (3 if args.quick else 10)
+    twin_ticks = 256 if args.quick else 1024
+    import numba
+
+    # 1. cold numba compile in a child with an empty cache folder
+    with tempfile.TemporaryDirectory(prefix="numba-cache-") as cache:
+        cold = run_child(["--_child", "cold"], {"NUMBA_CACHE_DIR": cache})
+    cold_compile_s = cold["first_call_s"] - cold["second_call_s"]
+
+    # 2. first call in this process (from the on-disk cache if it is warm and current)
+    from rths.kernels.tracking import run_tracking
+
+    d, spec, plant, P = make_case()
+    n_ticks = len(d)
+    t_first, status, k_stop, dm_nb = run_kernel(d, spec, plant, P)
+    hits = sum(run_tracking.stats.cache_hits.values())
+    cache_state = "warm (loaded from cache)" if hits else "cold (compiled now)"
+    if status != 0 or k_stop != n_ticks:
+        sys.exit(f"kernel stopped early: status {status} at tick {k_stop}")
+
+    # 3. numba best-of-N, arrays rebuilt for each call
+    times_nb = [run_kernel(d, spec, plant, P)[0] for _ in range(repeats)]
+    nb_s = min(times_nb)
+
+    # 4. C yardstick
+    gcc_cmd, gcc_s = build_c()
+    c_s, c_status, c_kstop, dm_c = run_c(d, spec, plant, P, repeats)
+    max_diff = float(np.max(np.abs(dm_c - dm_nb)))
+    max_rel = max_diff / float(np.max(np.abs(dm_nb)))
+
+    # 5. pure-Python twin on the first second
+    twin = run_child(["--_child", "nojit", str(twin_ticks)], {"NUMBA_DISABLE_JIT": "1"})
+    twin_dm = np.asarray(twin["dm"])
+    twin_diff = float(np.max(np.abs(twin_dm - dm_nb[:twin_ticks])))
+    py_per_sim_s = twin["seconds"] / (twin_ticks / FS)
+
+    sim_s = n_ticks / FS
+    nb_per_sim_s = nb_s / sim_s
+    sub_steps = n_ticks * N_SUB
+    fig = {
+        "case": {"fs_hz": FS, "n_sub": N_SUB, "duration_s": sim_s, "n_ticks": n_ticks, "controller": "proposed",
+                 "signal": "chirp 0.1-10 Hz, 5 mm"},
+        "machine": {"python": platform.python_version(), "numba": numba.__version__, "cpu": platform.processor()
+                    or platform.machine(), "gcc": gcc_cmd},
+        "repeats": repeats,
+        "numba_cold_compile_s": cold_compile_s,
+        "numba_cold_first_call_s": cold["first_call_s"],
+        "numba_import_s": cold["import_s"],
+        "numba_first_call_here_s": t_first,
+        "numba_cache_here": cache_state,
+        "numba_best_s": nb_s,
+        "numba_median_s": float(np.median(times_nb)),
+        "numba_ns_per_substep": 1e9 * nb_s / sub_steps,
+        "numba_sim_s_per_wall_s": sim_s / nb_s,
+        "c_best_s": c_s,
+        "c_ns_per_substep": 1e9 * c_s / sub_steps,
+        "c_sim_s_per_wall_s": sim_s / c_s,
+        "ratio_numba_over_c": nb_s / c_s,
+        "c_vs_numba_max_abs_dm_diff_m": max_diff,
+        "c_vs_numba_max_rel_dm_diff": max_rel,
+        "python_twin_ticks": twin_ticks,
+        "python_twin_s": twin["seconds"],
+        "python_s_per_sim_s": py_per_sim_s,
+        "ratio_python_over_numba": py_per_sim_s / nb_per_sim_s,
+        "python_twin_vs_numba_max_abs_dm_diff_m": twin_diff,
+        "gcc_build_s": gcc_s,
+    }
+
+    rows = [
+        ("numba cold compile (fresh NUMBA_CACHE_DIR)", f"{cold_compile_s:.2f} s",
+         f"first call {cold['first_call_s']:.2f} s, import {cold['import_s']:.2f} s"),
+        ("numba first call, this process", f"{t_first:.3f} s", f"cache {cache_state}"),
+        (f"numba kernel, 60 s chirp, best of {repeats}", f"{nb_s * 1e3:.1f} ms",
+         f"median {np.median(times_nb) * 1e3:.1f} ms"),
+        ("  per plant sub-step", f"{fig['numba_ns_per_substep']:.1f} ns", f"{sub_steps} sub-steps"),
+        ("  simulated s per wall s", f"{fig['numba_sim_s_per_wall_s']:.0f}", ""),
+        (f"C yardstick, best of {repeats}", f"{c_s * 1e3:.1f} ms", f"{fig['c_ns_per_substep']:.1f} ns/sub-step"),
+        ("ratio numba / C", f"{nb_s / c_s:.2f}", "target <= 1.3"),
+        ("C vs numba max |dm diff|", f"{max_diff:.2e} m", f"relative {max_rel:.1e}, tol {TOL_M:.0e} m"),
+        (f"pure-Python twin ({twin_ticks} ticks)", f"{py_per_sim_s:.2f} s/sim s",
+         f"{twin['seconds']:.2f} s wall, |dm diff| {twin_diff:.1e} m"),
+        ("ratio Python / numba (per sim s)", f"{py_per_sim_s / nb_per_sim_s:.0f}", ""),
+    ]
+    w0 = max(len(r[0]) for r in rows)
+    w1 = max(len(r[1]) for r in rows)
+    print(f"closed-loop benchmark: proposed controller, {sim_s:.0f} s chirp, fs {FS:.0f} Hz, n_sub {N_SUB}")
+    for name, val, note in rows:
+        print(f"  {name:<{w0}}  {val:>{w1}}  {note}")
+
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(fig, indent=2) + "\n")
+    if c_status != 0 or c_kstop != n_ticks:
+        sys.exit(f"FAIL: C yardstick stopped early: status {c_status} at tick {c_kstop}")
+    if not max_diff <= TOL_M:
+        sys.exit(f"FAIL: C and numba d^m differ by {max_diff:.3e} m (> {TOL_M:.0e} m)")
+
+
+if __name__ == "__main__":
+    main()
