@@ -12,7 +12,7 @@ import json
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, StrictBool, ValidationError, field_validator
 
 from .controllers import CONTROLLER_TYPES, ControllerSpec
 from .errors import ConfigError, InputFileError
@@ -39,7 +39,7 @@ class StudyConfig(BaseModel):
     signals: dict[str, SignalSpec] = Field(min_length=1)
     controllers: dict[str, ControllerSpec] = Field(min_length=1)
     sweep: dict[str, list[Any]] = Field(default_factory=dict, description="dotted key -> values")
-    save_histories: bool = False
+    save_histories: StrictBool = False
 
     @field_validator("signals", "controllers")
     @classmethod

@@ -3,7 +3,7 @@
 Values are SI; Table 1's per-kPa quantities are converted as model-spec section 0 explains.
 """
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, StrictBool
 
 from .kernels.plant import PlantConsts
 
@@ -45,7 +45,7 @@ class DamperParams(_Frozen):
     lambda_b: float = Field(1000.0, description="[N s/(m A)]")
     i: float = Field(0.0, ge=0, description="current (calibrated, spec 5.2) [A]")
     i_max: float = Field(10.0, gt=0, description="maximum current (inferred, spec 2.2) [A]")
-    enabled: bool = Field(True, description="false removes the damper (no force)")
+    enabled: StrictBool = Field(True, description="false removes the damper (no force)")
 
     @property
     def zeta(self) -> float:
