@@ -4,7 +4,7 @@
 study: quickstart
 description: seed-paper controllers on a 2 Hz sine and a 0.1-10 Hz chirp, 5 mm
 sample_rate_hz: 1024
-substeps: 16
+substeps: 2          # RK4 sub-steps per tick: the converged default (README, "Sub-step convergence")
 
 signals:
   sine_2hz: {type: sine, frequency_hz: 2.0, amplitude_m: 0.005, duration_s: 30}

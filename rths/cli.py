@@ -7,6 +7,7 @@ from typing import Annotated, Optional
 import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.markup import escape
 from rich.table import Table
 
 from . import __version__
@@ -47,7 +48,7 @@ def _fmt(v, digits=3):
 def _summary(df, axes, console):
     table = Table(title="indicators", show_lines=False)
     for col in ["signal", "controller", *axes, "status", "J1 [ms]", "J2 [%]", "J3 [%]"]:
-        table.add_column(col, justify="right" if col.startswith("J") else "left")
+        table.add_column(escape(col), justify="right" if col.startswith("J") else "left", no_wrap=True)
     for _, r in df.iterrows():
         table.add_row(str(r["signal"]), str(r["controller"]), *[_fmt(r[a]) for a in axes], str(r["status"]),
                       _fmt(r["j1_delay_ms"], 2), _fmt(r["j2_nrms_pct"]), _fmt(r["j3_peak_pct"]))

@@ -33,7 +33,7 @@ class StudyConfig(BaseModel):
     kind: Literal["tracking"] = "tracking"
     description: str = ""
     sample_rate_hz: float = Field(1024.0, gt=0, description="controller rate f_s [Hz]")
-    substeps: int = Field(16, ge=1, le=4096, description="RK4 plant sub-steps per controller tick")
+    substeps: int = Field(2, ge=1, le=4096, description="RK4 plant sub-steps per controller tick (default measured, README)")
     plant: PlantParams = PlantParams()
     indicators: IndicatorSettings = IndicatorSettings()
     signals: dict[str, SignalSpec] = Field(min_length=1)

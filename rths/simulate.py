@@ -46,7 +46,7 @@ class TrackingResult:
 
 
 def simulate_tracking(d, fs: float, controller: ControllerSpec = NoneController(type="none"),
-                      plant: PlantParams = PlantParams(), substeps: int = 16) -> TrackingResult:
+                      plant: PlantParams = PlantParams(), substeps: int = 2) -> TrackingResult:
     """Track the desired displacement ``d`` [m] at ``fs`` [Hz] through the nonlinear plant.
 
     Parameters

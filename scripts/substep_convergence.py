@@ -1,0 +1,57 @@
+"""Sub-step convergence study for the plant's RK4 integration (model-spec Defaults table).
+
+For each sub-step count n, every quickstart run (2 Hz sine 30 s and 0.1-10 Hz chirp 60 s, 5 mm,
+controllers none / im / aem_ac / proposed, 1024 Hz) is simulated with n and with 4n sub-steps;
+the default is the smallest n whose J2 changes by less than 0.1 % (relative) in every run.
+
+    python scripts/substep_convergence.py [--config configs/quickstart.yaml]
+"""
+
+import argparse
+from pathlib import Path
+
+from pydantic import TypeAdapter
+
+from rths.config import load_study
+from rths.controllers import ControllerSpec
+from rths.indicators import IndicatorSettings, tracking_indicators
+from rths.plant import PlantParams
+from rths.signals import SignalSpec
+from rths.simulate import simulate_tracking
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", default=str(ROOT / "configs" / "quickstart.yaml"))
+    ap.add_argument("--counts", default="2,4,8,16,32")
+    args = ap.parse_args()
+    study = load_study(args.config)
+    counts = [int(c) for c in args.counts.split(",")]
+    cache = {}
+
+    def j2(run, n):
+        key = (run["run_id"], n)
+        if key not in cache:
+            p = run["params"]
+            fs = p["sample_rate_hz"]
+            d = TypeAdapter(SignalSpec).validate_python(p["signal"]).generate(fs)
+            res = simulate_tracking(d, fs, TypeAdapter(ControllerSpec).validate_python(p["controller"]),
+                                    PlantParams.model_validate(p["plant"]), n)
+            cache[key] = tracking_indicators(res.d, res.dm, fs, IndicatorSettings())["j2_nrms_pct"]
+        return cache[key]
+
+    print(f"{'n_sub':>6} {'vs':>4}  " + "  ".join(f"{r['signal'][:8]}/{r['controller'][:8]:<8}" for r in study.runs)
+          + "   max |dJ2|/J2")
+    chosen = None
+    for n in counts:
+        rel = [abs(j2(r, n) - j2(r, 4 * n)) / j2(r, 4 * n) for r in study.runs]
+        print(f"{n:>6} {4 * n:>4}  " + "  ".join(f"{100 * x:>17.4f}%" for x in rel) + f"   {100 * max(rel):.4f}%")
+        if chosen is None and max(rel) < 1e-3:
+            chosen = n
+    print(f"smallest sub-step count with every |dJ2|/J2 < 0.1 %: {chosen}")
+
+
+if __name__ == "__main__":
+    main()
