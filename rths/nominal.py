@@ -43,7 +43,7 @@ class ExplicitNominal(_Frozen):
 
     @field_validator("denominator")
     @classmethod
-    def _monic_stable(cls, den):
+    def _nonzero_leading(cls, den):
         if den[0] == 0:
             raise ValueError("expected a non-zero leading coefficient, found 0")
         return den
@@ -82,9 +82,9 @@ NominalSpec = Annotated[
 
 def inverse_coefficients(num, den):
     """``c_j = a_j / b0`` for j = 0..n (lowest derivative first), ``a_n = 1``."""
-    b0 = float(num[-1])
-    den = np.asarray(den, dtype=float) / den[0]
-    return den[::-1] / b0
+    den = np.asarray(den, dtype=float)
+    b0 = float(num[-1]) / den[0]
+    return (den / den[0])[::-1] / b0
 
 
 def im_weights(c, fs, L):

@@ -1,0 +1,326 @@
+"""Slow, obvious twins of the rths numba kernels, written from the equations (not the kernels).
+
+Sources: /work/shared/model-spec.md sections 0-4 and the seed paper (eqs. 11-13, 18-21, 26).
+
+* :func:`plant_rhs` -- eqs. A1-A7 with the spool hard stop (spec 1.2) and the Bouc-Wen
+  damper (spec 2.1), in plain Python floats.
+* :func:`rk4_tick` -- classical RK4, ``n_sub`` fixed sub-steps per tick, command held (ZOH).
+* :func:`im_naive` -- the inverse model ``sum_j c_j nabla^j t_k / Delta^j`` from explicit
+  repeated backward differences (``numpy.diff``), not from pre-combined weights.
+* :class:`NaiveZohModel` -- the nominal model discretised by the matrix exponential of the
+  augmented system ``[[A, B], [0, 0]] T`` on a controllable-canonical realisation built here.
+* :func:`kf_update_naive` -- eqs. 11-13 in matrix form.
+* :func:`naive_tracking` -- spec 0 timing with spec 3.3 "Per tick".
+* :func:`naive_indicators` -- J1-J3 (spec 4.1) by an explicit loop over lags.
+"""
+
+import math
+
+import numpy as np
+from scipy.linalg import expm
+
+
+# ----------------------------------------------------------------------------------------------
+# plant (spec 1.2, 2.1)
+# ----------------------------------------------------------------------------------------------
+
+
+class NaivePlant:
+    """Plain-float constants read straight from a :class:`rths.plant.PlantParams`."""
+
+    def __init__(self, pp):
+        a, dm = pp.actuator, pp.damper
+        self.CF, self.GP, self.GD = a.CF, a.GP, a.GD
+        self.x_vmax, self.K_vp, self.tau_vp, self.A_v, self.K3 = a.x_vmax, a.K_vp, a.tau_vp, a.A_v, a.K3
+        self.K_v, self.p_s, self.C_l, self.K_a, self.A = a.K_v, a.p_s, a.C_l, a.K_a, a.A
+        self.m, self.c_p = a.m, a.c_p
+        self.C, self.beta, self.gamma, self.n = dm.C, dm.beta, dm.gamma, dm.n
+        if dm.enabled:
+            # spec 2.1: zeta(i) = zeta_a + zeta_b (i - 1.2 i_max)^2, lambda(i) = lambda_a + lambda_b i
+            self.zeta = dm.zeta_a + dm.zeta_b * (dm.i - 1.2 * dm.i_max) ** 2
+            self.lam = dm.lambda_a + dm.lambda_b * dm.i
+        else:
+            self.zeta = 0.0
+            self.lam = 0.0
+        self.stroke_limit = pp.stroke_limit
+
+
+def _sgn(x):
+    if x > 0:
+        return 1.0
+    if x < 0:
+        return -1.0
+    return 0.0
+
+
+def damper_force(v, E, pl):
+    """A7: f_MR = zeta E_v + lambda v."""
+    return pl.zeta * E + pl.lam * v
+
+
+def bouc_wen(v, E, pl):
+    """dE_v/dt = C v - beta v |E|^n - gamma |v| |E|^(n-1) E (spec 2.1)."""
+    return pl.C * v - pl.beta * v * abs(E) ** pl.n - pl.gamma * abs(v) * abs(E) ** (pl.n - 1) * E
+
+
+def plant_rhs(s, xc, pl, xc_dot=0.0):
+    """Time derivative of (q_p, x_v, p_L, x, v, E_v) for the command ``xc`` (A1-A7).
+
+    ``xc_dot`` is the command rate (0 for a held command); it only enters through GD.
+    """
+    qp, xv, pL, x, v, E = s
+    # A1 servo-controller (CF on both command and feedback), e = x_c - x
+    u_sv = pl.GP * pl.CF * (xc - x) + pl.GD * pl.CF * (xc_dot - v)
+    # A2 pilot stage
+    dqp = (pl.K_vp * (u_sv - pl.K3 * xv) - qp) / pl.tau_vp
+    # A3 main spool with hard stop: no motion outward once at the stop
+    dxv = qp / pl.A_v
+    if xv >= pl.x_vmax and dxv > 0:
+        dxv = 0.0
+    if xv <= -pl.x_vmax and dxv < 0:
+        dxv = 0.0
+    # A4 orifice
+    QL = pl.K_v * (xv / pl.x_vmax) * math.sqrt(max(0.0, 1.0 - _sgn(xv) * pL / pl.p_s))
+    # A5 continuity
+    dpL = (QL - pl.A * v - pl.C_l * pL) / pl.K_a
+    # A6 piston + load, A7 damper
+    dv = (pl.A * pL - damper_force(v, E, pl) - pl.c_p * v) / pl.m
+    dx = v
+    dE = bouc_wen(v, E, pl)
+    return [dqp, dxv, dpL, dx, dv, dE]
+
+
+def rk4_tick(s, xc, n_sub, dt_tick, pl):
+    """Advance the state list ``s`` over one tick with the command held; returns a new list.
+
+    Classical RK4 with ``n_sub`` equal steps; after each step the spool is clamped to its stops.
+    """
+    h = dt_tick / n_sub
+    s = list(s)
+    for _ in range(n_sub):
+        k1 = plant_rhs(s, xc, pl)
+        k2 = plant_rhs([si + 0.5 * h * ki for si, ki in zip(s, k1)], xc, pl)
+        k3 = plant_rhs([si + 0.5 * h * ki for si, ki in zip(s, k2)], xc, pl)
+        k4 = plant_rhs([si + h * ki for si, ki in zip(s, k3)], xc, pl)
+        s = [si + h / 6.0 * (a + 2 * b + 2 * c + d) for si, a, b, c, d in zip(s, k1, k2, k3, k4)]
+        s[1] = min(max(s[1], -pl.x_vmax), pl.x_vmax)
+    return s
+
+
+# ----------------------------------------------------------------------------------------------
+# inverse model, nominal model, Kalman filter (spec 3.1-3.3, paper eqs. 11-13, 18, 26)
+# ----------------------------------------------------------------------------------------------
+
+
+def inverse_coeffs_naive(num, den):
+    """c_j = a_j / b0 for G0 = b0 / (s^n + ... + a0), lowest derivative first."""
+    lead = float(den[0])
+    b0 = float(num[-1]) / lead
+    den = [float(v) / lead for v in den]
+    n = len(den) - 1
+    # den[i] multiplies s^(n-i): a_j = den[n - j]
+    return [den[n - j] / b0 for j in range(n + 1)]
+
+
+def im_naive(seq, k, c, L, fs):
+    """IM output at tick k: sum_j c_j nabla_L^j seq_k / Delta^j, seq = 0 before index 0."""
+    n = len(c) - 1
+    delta = L / fs
+    # samples seq_{k-nL}, ..., seq_{k-L}, seq_k (zero before the start)
+    window = np.array([seq[i] if i >= 0 else 0.0 for i in range(k - n * L, k + 1, L)], dtype=float)
+    out = 0.0
+    for j in range(n + 1):
+        nabla_j = np.diff(window, j)[-1]  # j-th backward difference ending at tick k
+        out += c[j] * nabla_j / delta**j
+    return out
+
+
+class NaiveZohModel:
+    """ZOH discretisation of b0 / (s^n + a_{n-1} s^{n-1} + ... + a0) at ``fs``.
+
+    Controllable canonical form (z1 = y/b0, z_{i+1} = z_i'), discretised with the matrix
+    exponential of the augmented matrix. Output y_k = C z_k (no feed-through).
+    """
+
+    def __init__(self, num, den, fs):
+        lead = float(den[0])
+        b0 = float(num[-1]) / lead
+        den = np.asarray(den, float) / lead
+        n = len(den) - 1
+        A = np.zeros((n, n))
+        for i in range(n - 1):
+            A[i, i + 1] = 1.0
+        A[n - 1, :] = -den[::-1][:n]  # -[a0, a1, ..., a_{n-1}]
+        B = np.zeros(n)
+        B[n - 1] = 1.0
+        M = np.zeros((n + 1, n + 1))
+        M[:n, :n] = A
+        M[:n, n] = B
+        E = expm(M / fs)
+        self.Ad = E[:n, :n]
+        self.Bd = E[:n, n]
+        self.C = np.zeros(n)
+        self.C[0] = b0
+        self.z = np.zeros(n)
+
+    def output(self):
+        return float(self.C @ self.z)
+
+    def advance(self, u):
+        self.z = self.Ad @ self.z + self.Bd * u
+
+    def transfer_function(self):
+        """(num, den) of the discrete model in z, highest power first (for checks)."""
+        from scipy.signal import ss2tf
+
+        num, den = ss2tf(self.Ad, self.Bd.reshape(-1, 1), self.C.reshape(1, -1), np.zeros((1, 1)))
+        return np.ravel(num), np.ravel(den)
+
+
+def kf_update_naive(xhat, P, h, z, R):
+    """Eqs. 11-13: K = P h / (h'P h + R); x += K (z - h'x); P = (I - K h') P.
+
+    Returns new (xhat, P, innovation); the inputs are not modified.
+    """
+    xhat = np.asarray(xhat, float)
+    P = np.asarray(P, float)
+    h = np.asarray(h, float).reshape(-1, 1)
+    q = len(xhat)
+    innov = float(z - (h.T @ xhat.reshape(-1, 1))[0, 0])
+    K = P @ h / float((h.T @ P @ h)[0, 0] + R)
+    xnew = xhat + (K * innov).ravel()
+    Pnew = (np.eye(q) - K @ h.T) @ P
+    return xnew, Pnew, innov
+
+
+# ----------------------------------------------------------------------------------------------
+# closed loop (spec 0 timing, spec 3.3 "Per tick", spec 3.4)
+# ----------------------------------------------------------------------------------------------
+
+
+def naive_tracking(d, fs, n_sub, plant_params, controller_spec):
+    """Track ``d`` through the plant with the controller of ``controller_spec`` (plain Python).
+
+    Returns a dict of arrays truncated at a divergence (non-finite value, or |x| beyond the
+    stroke limit): ``dm, dc, dff, r, da, dfb, force, xhat`` (N, q) and ``n`` (ticks done),
+    ``status`` ("ok"/"diverged").
+    """
+    d = np.asarray(d, float)
+    N = len(d)
+    pl = NaivePlant(plant_params)
+    spec = controller_spec
+    kind = spec.type
+    dt = 1.0 / fs
+
+    dm = np.full(N, np.nan)
+    force = np.full(N, np.nan)
+    dc = np.zeros(N)
+    dff = np.zeros(N)
+    r = np.zeros(N)
+    da = np.zeros(N)
+    dfb = np.zeros(N)
+
+    if kind != "none":
+        num, den = spec.nominal.transfer_function()
+        c = inverse_coeffs_naive(num, den)
+        L = spec.spacing
+        nominal = NaiveZohModel(num, den, fs)
+    q = spec.q if kind in ("aem_ac", "proposed") else 0
+    xhat_hist = np.zeros((N, q))
+    if q:
+        xhat = np.zeros(q) if spec.x0 is None else np.array(spec.x0, float)
+        P = np.diag(np.array(spec.P0, float)) if isinstance(spec.P0, list) else spec.P0 * np.eye(q)
+        S = 0.0
+
+    def past_commands(first):
+        # [dc_first, dc_first-1, ..., dc_first-q+1], zero before the start
+        return np.array([dc[i] if i >= 0 else 0.0 for i in range(first, first - q, -1)])
+
+    s = [0.0] * 6
+    status = "ok"
+    n_done = N
+    for k in range(N):
+        # 1. read the sensor: d^m_k = x(t_k)
+        y = s[3]
+        dm[k] = y
+        force[k] = damper_force(s[4], s[5], pl)
+        if not (math.isfinite(y) and math.isfinite(force[k])) or abs(y) > pl.stroke_limit:
+            status, n_done = "diverged", k
+            break
+        # 2.-3. desired d_k -> command d^c_k
+        if kind == "none":
+            u = d[k]
+        elif kind == "im":
+            dff[k] = im_naive(d, k, c, L, fs)
+            u = dff[k]
+        else:
+            de = y - nominal.output()
+            if spec.regressor == "causal":
+                xhat, P, _ = kf_update_naive(xhat, P, past_commands(k - 1), de, spec.R)
+            dff[k] = im_naive(d, k, c, L, fs)
+            r[k] = -im_naive(dff, k, c, L, fs)
+            da[k] = sum(xhat[j] * (r[k - j] if k - j >= 0 else 0.0) for j in range(q))
+            if kind == "proposed":
+                xi = d[k] - y
+                S += xi * (dt if spec.integral == "dt" else 1.0)
+                dfb[k] = spec.kp * xi + spec.ki * S
+            u = dff[k] + da[k] + dfb[k]
+        dc[k] = u
+        if not math.isfinite(u):
+            status, n_done = "diverged", k
+            break
+        if kind in ("aem_ac", "proposed"):
+            nominal.advance(u)
+            if spec.regressor == "ahead":
+                xhat, P, _ = kf_update_naive(xhat, P, past_commands(k), de, spec.R)
+            xhat_hist[k] = xhat
+        # 4. hold d^c_k over [t_k, t_k+1) while the plant is integrated
+        s = rk4_tick(s, u, n_sub, dt, pl)
+
+    n = n_done
+    return {
+        "dm": dm[:n], "dc": dc[:n], "dff": dff[:n], "r": r[:n], "da": da[:n], "dfb": dfb[:n],
+        "force": force[:n], "xhat": xhat_hist[:n], "n": n, "status": status,
+    }
+
+
+# ----------------------------------------------------------------------------------------------
+# indicators (spec 4.1)
+# ----------------------------------------------------------------------------------------------
+
+
+def naive_delay(d, dm, max_lag, nonnegative=False, coefficient=False):
+    """argmax over lags h of sum_k d_k dm_{k+h} (or the correlation coefficient).
+
+    Ties: the smallest |h| wins, then the negative one.
+    """
+    n = len(d)
+    best_h, best = None, None
+    for h in range(0 if nonnegative else -max_lag, max_lag + 1):
+        pairs = [(d[k], dm[k + h]) for k in range(n) if 0 <= k + h < n]
+        a = np.array([p[0] for p in pairs])
+        b = np.array([p[1] for p in pairs])
+        if coefficient:
+            num = np.sum((a - a.mean()) * (b - b.mean()))
+            den = math.sqrt(np.sum((a - a.mean()) ** 2) * np.sum((b - b.mean()) ** 2))
+            val = num / den if den > 0 else -math.inf
+        else:
+            val = sum(x * y for x, y in pairs)
+        if best is None or val > best or (val == best and (abs(h), h) < (abs(best_h), best_h)):
+            best, best_h = val, h
+    return best_h
+
+
+def naive_indicators(d, dm, fs, max_lag, profile="seed"):
+    """J1 [ms], J2 [%], J3 [%] of spec 4.1 (seed) or the silva2020 variant."""
+    d = np.asarray(d, float)
+    dm = np.asarray(dm, float)
+    e = d - dm
+    if profile == "seed":
+        h = naive_delay(d, dm, max_lag)
+        j2 = 100 * math.sqrt(sum(x * x for x in e) / sum(x * x for x in d))
+    else:
+        h = naive_delay(d, dm, max_lag, nonnegative=True, coefficient=True)
+        j2 = 100 * np.std(e) / np.std(d)
+    j3 = 100 * max(abs(x) for x in e) / max(abs(x) for x in d)
+    return 1e3 * h / fs, j2, j3
