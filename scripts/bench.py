@@ -9,9 +9,11 @@ Measured in one run:
 
 * numba compile time: a child process with a fresh, empty ``NUMBA_CACHE_DIR`` (cold
   compile of every kernel), and the first call in this process (cache state reported);
-* best-of-N kernel time (arrays rebuilt for each repeat, only the kernel call timed);
+* best-of-N kernel time (arrays rebuilt for each repeat, only the kernel call timed),
+  interleaved round by round with the C runs below so that both see the same machine load;
 * best-of-N time of ``scripts/closed_loop.c`` (same loop and equations, built here with
-  gcc), whose d^m must equal the kernel's to 1e-9 m;
+  gcc -O3 -march=native, and again with the SLP vectoriser off), whose d^m must equal the
+  kernel's to 1e-9 m;
 * the pure-Python twin: the same kernel code with ``NUMBA_DISABLE_JIT=1`` (child process)
   on the first second of the chirp.
 
@@ -35,9 +37,13 @@ BUILD = HERE / "_build"
 C_SRC = HERE / "closed_loop.c"
 C_EXE = BUILD / "closed_loop"
 CFLAGS = ["-O3", "-march=native", "-std=c99", "-ffp-contract=off"]  # no FMA: numba fuses none either
+# a second build, reported for information: gcc's SLP vectoriser packs the 6-state RK4 arithmetic
+# into ymm vectors, which made this latency-bound loop ~17 % slower when measured (same results)
+C_EXE_NOSLP = BUILD / "closed_loop_noslp"
+CFLAGS_NOSLP = [*CFLAGS, "-fno-tree-slp-vectorize"]
 
 FS = 1024.0
-N_SUB = 16
+N_SUB = int(os.environ.get("RTHS_BENCH_NSUB", "2"))  # the converged default (README); RTHS_BENCH_NSUB overrides
 DURATION_S = 60.0
 TOL_M = 1e-9  # C vs numba, max |dm difference|
 
@@ -73,14 +79,15 @@ def run_kernel(d, spec, plant, P):
 
 # ---- child processes ---------------------------------------------------------------------
 
-def child_cold():
-    """Cold compile (the parent points NUMBA_CACHE_DIR at an empty folder)."""
+def child_cold(dm_path):
+    """Cold compile (the parent points NUMBA_CACHE_DIR at an empty folder); d^m saved to ``dm_path``."""
     t0 = time.perf_counter()
     import rths.kernels.tracking  # noqa: F401
     t_import = time.perf_counter() - t0
     d, spec, plant, P = make_case()
     t_first, *_ = run_kernel(d, spec, plant, P)
-    t_second, *_ = run_kernel(d, spec, plant, P)
+    t_second, _, _, dm = run_kernel(d, spec, plant, P)
+    np.save(dm_path, dm)
     print(json.dumps({"import_s": t_import, "first_call_s": t_first, "second_call_s": t_second}))
 
 
@@ -104,9 +111,9 @@ def run_child(args, env_extra):
 
 # ---- the C yardstick -----------------------------------------------------------------------
 
-def build_c():
+def build_c(exe, flags):
     BUILD.mkdir(parents=True, exist_ok=True)
-    cmd = ["gcc", *CFLAGS, "-o", str(C_EXE), str(C_SRC), "-lm"]
+    cmd = ["gcc", *flags, "-o", str(exe), str(C_SRC), "-lm"]
     t0 = time.perf_counter()
     out = subprocess.run(cmd, capture_output=True, text=True)
     if out.returncode != 0:
@@ -126,19 +133,15 @@ def c_params(spec, plant, P, n_ticks):
     return np.asarray(vals, dtype=np.float64)
 
 
-def run_c(d, spec, plant, P, repeats):
-    with tempfile.TemporaryDirectory() as tmp:
-        tmp = Path(tmp)
-        c_params(spec, plant, P, len(d)).tofile(tmp / "params.bin")
-        d.astype(np.float64).tofile(tmp / "d.bin")
-        cmd = [str(C_EXE), str(tmp / "params.bin"), str(tmp / "d.bin"), repr(FS), str(N_SUB), str(repeats),
-               str(tmp / "dm.bin")]
-        out = subprocess.run(cmd, capture_output=True, text=True)
-        if out.returncode != 0:
-            sys.exit(f"closed_loop failed:\n{out.stderr}")
-        status, k_stop, best = out.stdout.split()
-        dm = np.fromfile(tmp / "dm.bin", dtype=np.float64)
-    return float(best), int(status), int(k_stop), dm
+def run_c(exe, tmp, repeats):
+    """Run the C loop ``repeats`` times on the inputs in ``tmp``; returns (best s, status, k_stop, dm)."""
+    cmd = [str(exe), str(tmp / "params.bin"), str(tmp / "d.bin"), repr(FS), str(N_SUB), str(repeats),
+           str(tmp / "dm.bin")]
+    out = subprocess.run(cmd, capture_output=True, text=True)
+    if out.returncode != 0:
+        sys.exit(f"closed_loop failed:\n{out.stderr}")
+    status, k_stop, best = out.stdout.split()
+    return float(best), int(status), int(k_stop), np.fromfile(tmp / "dm.bin", dtype=np.float64)
 
 
 # ---- main ----------------------------------------------------------------------------------
@@ -151,7 +154,7 @@ def main():
     ap.add_argument("--_child", nargs="+", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args._child:
-        return child_cold() if args._child[0] == "cold" else child_nojit(int(args._child[1]))
+        return child_cold(args._child[1]) if args._child[0] == "cold" else child_nojit(int(args._child[1]))
 
     repeats = args.repeats or (3 if args.quick else 10)
     twin_ticks = 256 if args.quick else 1024
@@ -159,7 +162,9 @@ def main():
 
     # 1. cold numba compile in a child with an empty cache folder
     with tempfile.TemporaryDirectory(prefix="numba-cache-") as cache:
-        cold = run_child(["--_child", "cold"], {"NUMBA_CACHE_DIR": cache})
+        dm_path = Path(cache) / "dm_cold.npy"
+        cold = run_child(["--_child", "cold", str(dm_path)], {"NUMBA_CACHE_DIR": cache})
+        dm_cold = np.load(dm_path)
     cold_compile_s = cold["first_call_s"] - cold["second_call_s"]
 
     # 2. first call in this process (from the on-disk cache if it is warm and current)
@@ -170,17 +175,35 @@ def main():
     t_first, status, k_stop, dm_nb = run_kernel(d, spec, plant, P)
     hits = sum(run_tracking.stats.cache_hits.values())
     cache_state = "warm (loaded from cache)" if hits else "cold (compiled now)"
+    # numba checks only the cached function's own source file, so an edit to a callee's file
+    # (plant.py, controllers.py, ...) leaves run_tracking's cache entry stale: compare with the
+    # freshly compiled child
+    stale = not np.array_equal(dm_nb, dm_cold, equal_nan=True)
+    if stale:
+        cache_state += ", STALE: differs from a fresh compile; delete rths/kernels/__pycache__"
     if status != 0 or k_stop != n_ticks:
         sys.exit(f"kernel stopped early: status {status} at tick {k_stop}")
 
-    # 3. numba best-of-N, arrays rebuilt for each call
-    times_nb = [run_kernel(d, spec, plant, P)[0] for _ in range(repeats)]
-    nb_s = min(times_nb)
-
-    # 4. C yardstick
-    gcc_cmd, gcc_s = build_c()
-    c_s, c_status, c_kstop, dm_c = run_c(d, spec, plant, P, repeats)
+    # 3-4. numba and the C yardstick, interleaved round by round so that both see the same
+    # machine load (a shared 2-core VM shows slow phases of several seconds); best of N each.
+    # numba arrays are rebuilt for each call; C resets its state outside its timed region and
+    # runs 2 loops per round (best taken), the first one warming caches and branch predictors.
+    gcc_cmd, gcc_s = build_c(C_EXE, CFLAGS)
+    gcc_cmd_noslp, _ = build_c(C_EXE_NOSLP, CFLAGS_NOSLP)
+    times_nb, times_c, times_c2 = [], [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        c_params(spec, plant, P, n_ticks).tofile(tmp / "params.bin")
+        d.astype(np.float64).tofile(tmp / "d.bin")
+        for _ in range(repeats):
+            times_nb.append(run_kernel(d, spec, plant, P)[0])
+            t, c_status, c_kstop, dm_c = run_c(C_EXE, tmp, 2)
+            times_c.append(t)
+            t, c2_status, c2_kstop, dm_c2 = run_c(C_EXE_NOSLP, tmp, 2)
+            times_c2.append(t)
+    nb_s, c_s, c2_s = min(times_nb), min(times_c), min(times_c2)
     max_diff = float(np.max(np.abs(dm_c - dm_nb)))
+    max_diff2 = float(np.max(np.abs(dm_c2 - dm_nb)))
     max_rel = max_diff / float(np.max(np.abs(dm_nb)))
 
     # 5. pure-Python twin on the first second
@@ -196,22 +219,27 @@ def main():
         "case": {"fs_hz": FS, "n_sub": N_SUB, "duration_s": sim_s, "n_ticks": n_ticks, "controller": "proposed",
                  "signal": "chirp 0.1-10 Hz, 5 mm"},
         "machine": {"python": platform.python_version(), "numba": numba.__version__, "cpu": platform.processor()
-                    or platform.machine(), "gcc": gcc_cmd},
+                    or platform.machine(), "gcc": gcc_cmd, "gcc_noslp": gcc_cmd_noslp},
         "repeats": repeats,
         "numba_cold_compile_s": cold_compile_s,
         "numba_cold_first_call_s": cold["first_call_s"],
         "numba_import_s": cold["import_s"],
         "numba_first_call_here_s": t_first,
         "numba_cache_here": cache_state,
+        "numba_cache_stale": stale,
         "numba_best_s": nb_s,
         "numba_median_s": float(np.median(times_nb)),
         "numba_ns_per_substep": 1e9 * nb_s / sub_steps,
         "numba_sim_s_per_wall_s": sim_s / nb_s,
         "c_best_s": c_s,
+        "c_median_s": float(np.median(times_c)),
         "c_ns_per_substep": 1e9 * c_s / sub_steps,
         "c_sim_s_per_wall_s": sim_s / c_s,
         "ratio_numba_over_c": nb_s / c_s,
+        "c_noslp_best_s": c2_s,
+        "ratio_numba_over_c_noslp": nb_s / c2_s,
         "c_vs_numba_max_abs_dm_diff_m": max_diff,
+        "c_noslp_vs_numba_max_abs_dm_diff_m": max_diff2,
         "c_vs_numba_max_rel_dm_diff": max_rel,
         "python_twin_ticks": twin_ticks,
         "python_twin_s": twin["seconds"],
@@ -229,9 +257,13 @@ def main():
          f"median {np.median(times_nb) * 1e3:.1f} ms"),
         ("  per plant sub-step", f"{fig['numba_ns_per_substep']:.1f} ns", f"{sub_steps} sub-steps"),
         ("  simulated s per wall s", f"{fig['numba_sim_s_per_wall_s']:.0f}", ""),
-        (f"C yardstick, best of {repeats}", f"{c_s * 1e3:.1f} ms", f"{fig['c_ns_per_substep']:.1f} ns/sub-step"),
+        (f"C yardstick, best of {repeats}", f"{c_s * 1e3:.1f} ms",
+         f"median {np.median(times_c) * 1e3:.1f} ms, {fig['c_ns_per_substep']:.1f} ns/sub-step"),
         ("ratio numba / C", f"{nb_s / c_s:.2f}", "target <= 1.3"),
         ("C vs numba max |dm diff|", f"{max_diff:.2e} m", f"relative {max_rel:.1e}, tol {TOL_M:.0e} m"),
+        (f"C, -fno-tree-slp-vectorize, best of {repeats}", f"{c2_s * 1e3:.1f} ms",
+         f"{1e9 * c2_s / sub_steps:.1f} ns/sub-step, |dm diff| {max_diff2:.1e} m"),
+        ("ratio numba / C (SLP off)", f"{nb_s / c2_s:.2f}", ""),
         (f"pure-Python twin ({twin_ticks} ticks)", f"{py_per_sim_s:.2f} s/sim s",
          f"{twin['seconds']:.2f} s wall, |dm diff| {twin_diff:.1e} m"),
         ("ratio Python / numba (per sim s)", f"{py_per_sim_s / nb_per_sim_s:.0f}", ""),
@@ -245,10 +277,11 @@ def main():
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(fig, indent=2) + "\n")
-    if c_status != 0 or c_kstop != n_ticks:
-        sys.exit(f"FAIL: C yardstick stopped early: status {c_status} at tick {c_kstop}")
-    if not max_diff <= TOL_M:
-        sys.exit(f"FAIL: C and numba d^m differ by {max_diff:.3e} m (> {TOL_M:.0e} m)")
+    for name, st, ks, diff in (("C", c_status, c_kstop, max_diff), ("C (SLP off)", c2_status, c2_kstop, max_diff2)):
+        if st != 0 or ks != n_ticks:
+            sys.exit(f"FAIL: {name} yardstick stopped early: status {st} at tick {ks}")
+        if not diff <= TOL_M:
+            sys.exit(f"FAIL: {name} and numba d^m differ by {diff:.3e} m (> {TOL_M:.0e} m)")
 
 
 if __name__ == "__main__":

@@ -1,8 +1,12 @@
-"""Per-tick tracking controllers (model-spec section 3).
+"""Tracking controllers (model-spec section 3): codes, kernel arguments and leaf helpers.
 
-Every controller is one branch of :func:`controller_step`, selected by an integer code, so
-that the closed-loop kernels that call it (prescribed tracking now, virtual RTHS later) stay
-one cached compiled function each.
+The per-tick controller logic itself is written out in the closed-loop kernel
+(:func:`rths.kernels.tracking.run_tracking`), one branch per controller code. It is not a
+function of its own on purpose: numba increments and decrements the reference count of
+every array handed to a function at every call (atomic operations), and a per-tick function
+taking the controller's ~17 arrays cost about 190 ns per tick, more than the whole
+controller's arithmetic (measured; see README, "Benchmark"). Leaf helpers with one to four
+arrays, like the ones here, cost nothing measurable once inlined.
 """
 
 from typing import NamedTuple
@@ -38,7 +42,10 @@ class CtrlConsts(NamedTuple):
 
 
 class CtrlArrays(NamedTuple):
-    """Controller arrays: constants, state (overwritten) and per-tick histories (written)."""
+    """Controller arrays: constants, state (overwritten) and per-tick histories (written).
+
+    A kernel unpacks these once, before its tick loop (see the module docstring).
+    """
 
     im_w: np.ndarray  # (n+1,) inverse-model weights
     An: np.ndarray  # (n, n) ZOH nominal model
@@ -59,15 +66,15 @@ class CtrlArrays(NamedTuple):
     xhat_hist: np.ndarray  # (N, q) estimate after tick k
 
 
-@njit(cache=True)
-def _fill_regressor(h, dc, k, first):
+@njit(cache=True, inline="always")
+def _fill_regressor(h, dc, first):
     # h[j] = dc[first - j], zero before the start
     for j in range(h.shape[0]):
         i = first - j
         h[j] = dc[i] if i >= 0 else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _nominal_output(Cn, z):
     acc = 0.0
     for i in range(z.shape[0]):
@@ -75,7 +82,7 @@ def _nominal_output(Cn, z):
     return acc
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _nominal_advance(An, Bn, z, z_next, u):
     n = z.shape[0]
     for i in range(n):
@@ -85,66 +92,3 @@ def _nominal_advance(An, Bn, z, z_next, u):
         z_next[i] = acc
     for i in range(n):
         z[i] = z_next[i]
-
-
-@njit(cache=True)
-def controller_step(k, d, dm_k, c, a):
-    """Compute and record the command d^c_k at tick ``k`` (model-spec 3.3 "Per tick").
-
-    Parameters
-    ----------
-    k : int, tick index.
-    d : (N,) float64, desired displacement; entries up to ``k`` are read [m].
-    dm_k : float, measured displacement d^m_k = x(t_k) [m].
-    c : CtrlConsts.
-    a : CtrlArrays, state and histories, updated in place.
-
-    Returns
-    -------
-    dc_k : float, the command to hold over [t_k, t_k+1) [m].
-    """
-    if c.code == CTRL_NONE:
-        a.dc[k] = d[k]
-        return d[k]
-
-    # feedforward: inverse nominal model of d (eq. 18 / 26)
-    dff = im_apply(a.im_w, c.L, d, k)
-    a.dff[k] = dff
-    if c.code == CTRL_IM:
-        a.dc[k] = dff
-        return dff
-
-    # additive error d^e = d^m - G0 d^c (eq. 2), from the nominal simulator
-    de = dm_k - _nominal_output(a.Cn, a.z)
-    if c.regressor == REGRESSOR_CAUSAL:
-        _fill_regressor(a.h, a.dc, k, k - 1)
-        kf_update(a.xhat, a.P, a.h, de, c.R, a.Ph)
-
-    # adaptive term: r = -G0^-1 G0^-1 d, d^a_k = sum_j xhat_j r_{k-j+1} (eqs. 14, 20; sign per spec 3.3)
-    r_k = -im_apply(a.im_w, c.L, a.dff, k)
-    a.r[k] = r_k
-    da = 0.0
-    for j in range(c.q):
-        i = k - j
-        if i < 0:
-            break
-        da += a.xhat[j] * a.r[i]
-    a.da[k] = da
-
-    dfb = 0.0
-    if c.code == CTRL_PROPOSED:
-        # PI on xi = d - d^m, added to the command (eq. 15, spec 3.4)
-        xi = d[k] - dm_k
-        a.S[0] += xi * c.integral_step
-        dfb = c.kp * xi + c.ki * a.S[0]
-    a.dfb[k] = dfb
-
-    dc = dff + da + dfb
-    a.dc[k] = dc
-    _nominal_advance(a.An, a.Bn, a.z, a.z_next, dc)
-    if c.regressor == REGRESSOR_AHEAD:
-        _fill_regressor(a.h, a.dc, k, k)
-        kf_update(a.xhat, a.P, a.h, de, c.R, a.Ph)
-    for j in range(c.q):
-        a.xhat_hist[k, j] = a.xhat[j]
-    return dc

@@ -3,7 +3,7 @@
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def im_apply(w, L, seq, k):
     """Causal backward-difference inverse model at tick ``k``.
 
@@ -18,9 +18,6 @@ def im_apply(w, L, seq, k):
     k : int, current tick.
     """
     acc = 0.0
-    for i in range(w.shape[0]):
-        j = k - i * L
-        if j < 0:
-            break
-        acc += w[i] * seq[j]
+    for i in range(min(w.shape[0], k // L + 1)):
+        acc += w[i] * seq[k - i * L]
     return acc

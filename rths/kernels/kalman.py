@@ -5,10 +5,11 @@ x0 pass): the state is a parameter vector with no process noise, measured throug
 regressor ``h``.
 """
 
+import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def kf_update(xhat, P, h, z, R, Ph):
     """One measurement update, in place.
 
@@ -47,3 +48,23 @@ def kf_update(xhat, P, h, z, R, Ph):
         for j in range(q):
             P[i, j] -= ki * Ph[j]
     return innov
+
+
+@njit(cache=True)
+def kf_pass(H, z, xhat, P, R, history):
+    """Run :func:`kf_update` over every row of ``H`` (one offline pass), in place.
+
+    Parameters
+    ----------
+    H : (N, q) float64, regressors.
+    z : (N,) float64, measurements.
+    xhat, P : initial estimate and covariance, overwritten with the final ones.
+    R : float, measurement-noise variance.
+    history : (N, q) float64, written: the estimate after each update.
+    """
+    q = xhat.shape[0]
+    Ph = np.zeros(q)
+    for k in range(H.shape[0]):
+        kf_update(xhat, P, H[k], z[k], R, Ph)
+        for j in range(q):
+            history[k, j] = xhat[j]

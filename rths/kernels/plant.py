@@ -87,7 +87,7 @@ def plant_derivs(qp, xv, pL, x, v, E, xc, P):
     return dqp, dxv, dpL, v, dv, dE
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def plant_advance(s, xc, n_sub, h, P):
     """Integrate the plant state ``s`` in place over ``n_sub`` RK4 steps of ``h`` seconds.
 
