@@ -88,6 +88,36 @@ def plant_derivs(qp, xv, pL, x, v, E, xc, P):
 
 
 @njit(cache=True, inline="always")
+def rk4_substep(qp, xv, pL, x, v, E, u0, um, u1, h, P):
+    """One classical RK4 step of ``h`` seconds; the command is ``u0``, ``um``, ``u1`` at the
+    step's start, midpoint and end (all equal for a held command). Returns the new state."""
+    hh = 0.5 * h
+    a0, a1, a2, a3, a4, a5 = plant_derivs(qp, xv, pL, x, v, E, u0, P)
+    b0, b1, b2, b3, b4, b5 = plant_derivs(
+        qp + hh * a0, xv + hh * a1, pL + hh * a2, x + hh * a3, v + hh * a4, E + hh * a5, um, P
+    )
+    c0, c1, c2, c3, c4, c5 = plant_derivs(
+        qp + hh * b0, xv + hh * b1, pL + hh * b2, x + hh * b3, v + hh * b4, E + hh * b5, um, P
+    )
+    d0, d1, d2, d3, d4, d5 = plant_derivs(
+        qp + h * c0, xv + h * c1, pL + h * c2, x + h * c3, v + h * c4, E + h * c5, u1, P
+    )
+    h6 = h / 6.0
+    qp += h6 * (a0 + 2.0 * b0 + 2.0 * c0 + d0)
+    xv += h6 * (a1 + 2.0 * b1 + 2.0 * c1 + d1)
+    pL += h6 * (a2 + 2.0 * b2 + 2.0 * c2 + d2)
+    x += h6 * (a3 + 2.0 * b3 + 2.0 * c3 + d3)
+    v += h6 * (a4 + 2.0 * b4 + 2.0 * c4 + d4)
+    E += h6 * (a5 + 2.0 * b5 + 2.0 * c5 + d5)
+    # the spool cannot pass its stops
+    if xv > P.x_vmax:
+        xv = P.x_vmax
+    elif xv < -P.x_vmax:
+        xv = -P.x_vmax
+    return qp, xv, pL, x, v, E
+
+
+@njit(cache=True, inline="always")
 def plant_advance(s, xc, n_sub, h, P):
     """Integrate the plant state ``s`` in place over ``n_sub`` RK4 steps of ``h`` seconds.
 
@@ -100,28 +130,6 @@ def plant_advance(s, xc, n_sub, h, P):
     P : PlantConsts.
     """
     qp, xv, pL, x, v, E = s[0], s[1], s[2], s[3], s[4], s[5]
-    hh = 0.5 * h
-    h6 = h / 6.0
     for _ in range(n_sub):
-        a0, a1, a2, a3, a4, a5 = plant_derivs(qp, xv, pL, x, v, E, xc, P)
-        b0, b1, b2, b3, b4, b5 = plant_derivs(
-            qp + hh * a0, xv + hh * a1, pL + hh * a2, x + hh * a3, v + hh * a4, E + hh * a5, xc, P
-        )
-        c0, c1, c2, c3, c4, c5 = plant_derivs(
-            qp + hh * b0, xv + hh * b1, pL + hh * b2, x + hh * b3, v + hh * b4, E + hh * b5, xc, P
-        )
-        d0, d1, d2, d3, d4, d5 = plant_derivs(
-            qp + h * c0, xv + h * c1, pL + h * c2, x + h * c3, v + h * c4, E + h * c5, xc, P
-        )
-        qp += h6 * (a0 + 2.0 * b0 + 2.0 * c0 + d0)
-        xv += h6 * (a1 + 2.0 * b1 + 2.0 * c1 + d1)
-        pL += h6 * (a2 + 2.0 * b2 + 2.0 * c2 + d2)
-        x += h6 * (a3 + 2.0 * b3 + 2.0 * c3 + d3)
-        v += h6 * (a4 + 2.0 * b4 + 2.0 * c4 + d4)
-        E += h6 * (a5 + 2.0 * b5 + 2.0 * c5 + d5)
-        # the spool cannot pass its stops
-        if xv > P.x_vmax:
-            xv = P.x_vmax
-        elif xv < -P.x_vmax:
-            xv = -P.x_vmax
+        qp, xv, pL, x, v, E = rk4_substep(qp, xv, pL, x, v, E, xc, xc, xc, h, P)
     s[0], s[1], s[2], s[3], s[4], s[5] = qp, xv, pL, x, v, E
