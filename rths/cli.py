@@ -67,6 +67,9 @@ def run(
     from .runner import run_study
 
     study = _load(config, set_)
+    if study.kind == "identify":
+        _identify(study, out, quiet)
+        return
     err = Console(stderr=True)
     out_console = Console()
     if quiet:
@@ -90,12 +93,62 @@ def run(
                   markup=False, highlight=False)
 
 
+def _identify(study, out, quiet):
+    from .runner import run_identify_study
+
+    console = Console()
+    if not quiet:
+        Console(stderr=True).print(f"identifying {study.name}: open-loop chirp, fits of orders "
+                                   f"{study.config.identification.orders}", markup=False, highlight=False)
+    fits, summary = run_identify_study(study, out)
+    if quiet:
+        return
+    table = Table(title="nominal models  G0 = b0 / (s^n + ... + a0)")
+    for col in ["order", "b0", "denominator", "fit %", "status"]:
+        table.add_column(col, no_wrap=col != "denominator")
+    for f in fits:
+        table.add_row(str(f.order), f"{f.numerator[0]:.5g}" if f.numerator else "-",
+                      ", ".join(f"{c:.5g}" for c in f.denominator) or "-", _fmt(f.fit_pct, 2), f.status)
+    console.print(table)
+    for f in fits:
+        if f.message:
+            console.print(f"order {f.order}: {f.status}: {f.message}", markup=False, highlight=False)
+    s = summary
+    vec = lambda v: "-" if v is None else "[" + ", ".join(f"{x:.4g}" for x in v) + "]"  # noqa: E731
+    console.print(f"delay at 2 Hz (J1): {s['delay_2hz_ms']:.2f} ms (refined {s['delay_2hz_refined_ms']:.2f} ms)\n"
+                  f"x0 (G0,{s['x0_nominal_order']}): LS {vec(s['x0_ls'])}, one KF pass {vec(s['x0_kf'])}\n"
+                  f"KF-ADC theta0: {vec(s['kfadc_theta0'])}\n"
+                  f"-> {out / study.name}", markup=False, highlight=False)
+
+
+@app.command()
+def identify(
+    config: ConfigArg,
+    out: Annotated[Path, typer.Option("--out", help="results root; the study writes DIR/<study>/")] = Path("results"),
+    set_: SetOpt = None,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no summary")] = False,
+):
+    """Identify the plant: nominal models of order 1-4, the 2 Hz delay, x0 and KF-ADC theta0."""
+    study = _load(config, set_)
+    if study.kind != "identify":
+        typer.echo(f"{config}: kind: expected identify for `rths identify`, found {study.kind!r} "
+                   f"(use `rths run`)", err=True)
+        raise typer.Exit(code=2)
+    _identify(study, out, quiet)
+
+
 @app.command()
 def validate(config: ConfigArg, set_: SetOpt = None):
     """Check a config and list the runs it expands to; runs nothing."""
     study = _load(config, set_)
     c = study.config
     console = Console()
+    if study.kind == "identify":
+        ident = c.identification
+        console.print(f"{config}: identification study {c.study!r} is valid: {ident.signal.f0_hz:g}-"
+                      f"{ident.signal.f1_hz:g} Hz chirp, {ident.signal.duration_s:g} s, {ident.input} input, "
+                      f"orders {ident.orders}", markup=False, highlight=False)
+        return
     console.print(f"{config}: study {c.study!r} is valid: {len(study.runs)} runs "
                   f"({len(c.signals)} signals x {len(c.controllers)} controllers"
                   + (f" x sweep {' x '.join(f'{k}[{len(v)}]' for k, v in c.sweep.items())}" if c.sweep else "")

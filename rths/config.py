@@ -16,6 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, StrictBool, ValidationError, 
 
 from .controllers import CONTROLLER_TYPES, ControllerSpec
 from .errors import ConfigError, InputFileError
+from .identification import IdentificationSettings, load_identified_nominal, load_identified_vector
 from .indicators import IndicatorSettings
 from .plant import PlantParams
 from .signals import CsvSignal, SignalSpec, read_displacement_csv, resolve
@@ -60,6 +61,27 @@ class StudyConfig(BaseModel):
         return v
 
 
+class IdentifyConfig(BaseModel):
+    """An identification study (``kind: identify``): model-spec 5, the paper's Sec. 3.2 and 4.2."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    study: str = Field(pattern=NAME_PATTERN)
+    kind: Literal["identify"]
+    description: str = ""
+    sample_rate_hz: float = Field(1024.0, gt=0)
+    substeps: int = Field(2, ge=1, le=4096)
+    plant: PlantParams = PlantParams()
+    identification: IdentificationSettings = IdentificationSettings()
+
+    @property
+    def sweep(self):
+        return {}
+
+
+KINDS = {"tracking": StudyConfig, "identify": IdentifyConfig}
+
+
 class Study:
     """A loaded, validated study: the config, its source, and the expanded runs."""
 
@@ -73,6 +95,10 @@ class Study:
     @property
     def name(self):
         return self.config.study
+
+    @property
+    def kind(self):
+        return self.config.kind
 
 
 # --------------------------------------------------------------------------------------------
@@ -189,6 +215,53 @@ def _check_signal_files(raw, lines, source, base_dir):
     return issues
 
 
+IDENTIFIED_VECTORS = {"kf": "x0_kf", "ls": "x0_ls"}
+
+
+def _resolve_identified(raw, lines, source, base_dir):
+    """Replace ``{from: PATH, ...}`` references to identification results by their numbers.
+
+    ``nominal: {from: PATH, order: N}`` becomes explicit coefficients (with ``source``);
+    ``x0: {from: PATH, estimator: kf | ls}`` becomes the identified vector. A reference that
+    cannot be read is an issue naming the config line and the file.
+    """
+    issues = []
+    ctrls = raw.get("controllers")
+    for name, spec in (ctrls.items() if isinstance(ctrls, dict) else []):
+        if not isinstance(spec, dict):
+            continue
+        for key in ("nominal", "x0"):
+            ref = spec.get(key)
+            if not (isinstance(ref, dict) and "from" in ref):
+                continue
+            path = ("controllers", name, key)
+            where = f"{_where(source, _line_of(lines, path + ('from',)))}: controllers.{name}.{key}"
+            allowed = {"from", "order"} if key == "nominal" else {"from", "estimator"}
+            extra = set(ref) - allowed
+            if extra or not isinstance(ref["from"], str):
+                issues.append((where, f"expected {{{', '.join(sorted(allowed))}}}, found keys {sorted(ref)}"))
+                continue
+            target = resolve(ref["from"], base_dir)
+            try:
+                if key == "nominal":
+                    order = ref.get("order", 2)
+                    if order not in (1, 2, 3, 4):
+                        issues.append((f"{where}.order", f"expected 1, 2, 3 or 4, found {order!r}"))
+                        continue
+                    num, den = load_identified_nominal(target, order)
+                    spec[key] = {"numerator": num, "denominator": den,
+                                 "source": f"{ref['from']} (order {order})"}
+                else:
+                    est = ref.get("estimator", "kf")
+                    if est not in IDENTIFIED_VECTORS:
+                        issues.append((f"{where}.estimator", f"expected kf or ls, found {est!r}"))
+                        continue
+                    spec[key] = load_identified_vector(target, IDENTIFIED_VECTORS[est])
+            except InputFileError as exc:
+                issues.append((f"{where}.from", str(exc)))
+    return issues
+
+
 def _issue_order(issue):
     # by line number where there is one; command-line and file-level problems last
     head = issue[0].split(": ")[0]
@@ -220,17 +293,23 @@ def load_study(path, overrides: list[str] = ()) -> Study:
         else:
             set_dotted(raw, key, parse_scalar(value))
             lines[tuple(key.split("."))] = SET_LINE
-    _fill_controller_types(raw)
     base_dir = path.parent
-    issues += _check_sweep_targets(raw, lines, source)
-    issues += _check_signal_files(raw, lines, source, base_dir)
+    kind = raw.get("kind", "tracking")
+    if kind not in KINDS:
+        where = _where(source, _line_of(lines, ("kind",)))
+        raise ConfigError([(f"{where}: kind", f"expected one of {', '.join(KINDS)}, found {kind!r}")])
+    if kind == "tracking":
+        _fill_controller_types(raw)
+        issues += _check_sweep_targets(raw, lines, source)
+        issues += _check_signal_files(raw, lines, source, base_dir)
+        issues += _resolve_identified(raw, lines, source, base_dir)
     try:
-        config = StudyConfig.model_validate(raw)
+        config = KINDS[kind].model_validate(raw)
     except ValidationError as exc:
         issues += _validation_issues(exc, raw, lines, source)
     if issues:
         raise ConfigError(sorted(issues, key=_issue_order))
-    runs = expand_runs(config, raw, lines, source, base_dir)
+    runs = expand_runs(config, raw, lines, source, base_dir) if kind == "tracking" else []
     return Study(config, raw, source, base_dir, runs)
 
 
@@ -270,6 +349,10 @@ def expand_runs(config: StudyConfig, raw: dict, lines: dict, source: str, base_d
             for key, value in zip(axes, point):
                 set_dotted(raw_c, key, value)
             _fill_controller_types(raw_c)
+            ref_issues = _resolve_identified(raw_c, lines, source, base_dir)
+            if ref_issues:
+                issues += ref_issues
+                continue
             try:
                 cfg = StudyConfig.model_validate(raw_c)
             except ValidationError as exc:

@@ -40,6 +40,7 @@ class ExplicitNominal(_Frozen):
 
     numerator: list[float] = Field(min_length=1, max_length=1)
     denominator: list[float] = Field(min_length=2, max_length=5)
+    source: str = Field("", description="provenance, e.g. the identification result it came from")
 
     @field_validator("denominator")
     @classmethod

@@ -148,6 +148,20 @@ def results_table(study, rows: list[dict]) -> pa.Table:
     return pa.table(cols).replace_schema_metadata(meta)
 
 
+def run_identify_study(study, out_dir="results"):
+    """Run an identification study; writes DIR/<study>/ and returns (fits, summary)."""
+    from .identification import identify, write_identification
+
+    cfg = study.config
+    root = Path(out_dir) / study.name
+    root.mkdir(parents=True, exist_ok=True)
+    data, fits, frf, summary = identify(cfg.identification, cfg.sample_rate_hz, cfg.plant, cfg.substeps)
+    provenance = {"config": cfg.model_dump(mode="json"), "source": study.source, "version": __version__,
+                  "libraries": library_versions()}
+    write_identification(root, data, fits, frf, summary, provenance)
+    return fits, summary
+
+
 def run_study(study, out_dir="results", jobs: int = 1, progress=None):
     """Run every missing run of ``study``; write and return the indicator table (pandas).
 

@@ -1,0 +1,231 @@
+"""Identification (issue: nominal models of order 1-4, delay, x0, theta0) and its use by studies."""
+
+import json
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import signal as sps
+from typer.testing import CliRunner
+
+from rths.cli import app
+from rths.config import load_study
+from rths.identification import (IdentificationSettings, fit_nominal_models, fit_pct, kfadc_theta0,
+                                 run_identification_test, simulate_model)
+from rths.kernels.kalman import kf_pass
+from rths.nominal import PAPER_TABLE4, inverse_coefficients
+from rths.signals import ChirpSignal
+
+import naive
+
+FS = 1024.0
+ROOT = Path(__file__).resolve().parents[1]
+CHIRP = ChirpSignal(type="chirp", f0_hz=0.1, f1_hz=10.0, amplitude_m=0.005, duration_s=60.0)
+cli = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def paper_identification(tmp_path_factory):
+    """configs/paper/identification.yaml on the default plant, run once for this module."""
+    out = tmp_path_factory.mktemp("ident")
+    res = cli.invoke(app, ["identify", str(ROOT / "configs" / "paper" / "identification.yaml"), "--out", str(out), "-q"])
+    assert res.exit_code == 0, res.output
+    folder = out / "identification"
+    return folder, pd.read_parquet(folder / "nominal_models.parquet"), json.loads((folder / "summary.json").read_text())
+
+
+def test_known_linear_system_is_identified_back():
+    # the paper's own G0,3 simulated with scipy.signal (ZOH at f_s) on the sampled chirp
+    u = CHIRP.generate(FS)
+    num, den = PAPER_TABLE4[3]
+    Ad, Bd, Cd, Dd, _ = sps.cont2discrete(sps.tf2ss(num, den), 1 / FS, method="zoh")
+    y = sps.dlsim((Ad, Bd, Cd, Dd, 1 / FS), u)[1].ravel()
+    fits, _ = fit_nominal_models(u, y, FS, [1, 2, 3], (0.1, 10.0))
+    g3 = fits[2]
+    assert g3.status == "ok"
+    np.testing.assert_allclose(g3.numerator, num, rtol=5e-3)
+    np.testing.assert_allclose(g3.denominator, den, rtol=5e-3)
+    assert g3.fit_pct > 99.99
+    # model-spec 5.1: the lower-order OE fits of G0,3's response are the paper's G0,1 and G0,2
+    np.testing.assert_allclose([*fits[0].numerator, *fits[0].denominator], [48.59, 1, 44.95], rtol=5e-4)
+    np.testing.assert_allclose([*fits[1].numerator, *fits[1].denominator], [9931, 1, 201.8, 9933], rtol=5e-4)
+
+
+def test_second_order_with_pure_delay_gives_the_oe_optimal_first_order_fit():
+    """A first-order fit of G2 e^{-s tau} must be the global minimiser of the OE cost.
+
+    Independent check: the cost of b/(s+a) is evaluated with the exact first-order ZOH
+    recursion on a grid around the fit, and the fit must beat every grid point.
+    """
+    wn, zeta, delay = 2 * np.pi * 8.0, 0.7, 10  # 8 Hz, 10 samples ~ 9.8 ms
+    # a 0.1-1 Hz chirp stays well below wn, where G2 e^{-s tau} ~ 1 / (1 + (2 zeta/wn + tau) s)
+    u = CHIRP.model_copy(update={"f1_hz": 1.0, "duration_s": 30.0}).generate(FS)
+    y = simulate_model([wn**2], [1, 2 * zeta * wn, wn**2], u, FS)
+    y = np.concatenate([np.zeros(delay), y[:-delay]])
+    fit = fit_nominal_models(u, y, FS, [1], (0.1, 1.0))[0][0]
+    assert fit.status == "ok" and fit.fit_pct > 99
+    b, a = fit.numerator[0], fit.denominator[1]
+    assert b / a == pytest.approx(1.0, rel=0.02)  # unit DC gain
+    assert 1 / a == pytest.approx(2 * zeta / wn + delay / FS, rel=0.03)  # lag = sum of the delays
+
+    def cost(bb, aa):
+        e = np.exp(-aa / FS)
+        yy = np.zeros_like(u)
+        for k in range(1, len(u)):  # y_k = e y_{k-1} + (b/a)(1 - e) u_{k-1}
+            yy[k] = e * yy[k - 1] + bb / aa * (1 - e) * u[k - 1]
+        return np.sum((yy - y) ** 2)
+
+    best = cost(b, a)
+    for db in (0.99, 1.0, 1.01):
+        for da in (0.99, 1.0, 1.01):
+            if (db, da) != (1.0, 1.0):
+                assert cost(b * db, a * da) > best
+
+
+def test_default_plant_matches_table4(paper_identification):
+    """Orders 1-3 within 3 % of paper Table 4 in every coefficient; order 4 reported with its fit."""
+    _, models, summary = paper_identification
+    models = models.set_index("order")
+    for order in (1, 2, 3):
+        row = models.loc[order]
+        num, den = PAPER_TABLE4[order]
+        assert row.status == "ok"
+        np.testing.assert_allclose(row.numerator, num, rtol=0.03)
+        np.testing.assert_allclose(row.denominator, den, rtol=0.03)
+        np.testing.assert_allclose(row.inverse_coefficients, inverse_coefficients(row.numerator, row.denominator))
+    # model-spec 5.2 "cont" identification: 9792/(s^2+202.1s+9793), fit 99.61 %
+    np.testing.assert_allclose(models.loc[2].denominator, [1, 202.1, 9793], rtol=2e-3)
+    assert models.loc[2].fit_pct == pytest.approx(99.61, abs=0.02)
+    assert models.loc[4].fit_pct > 99.9 and models.loc[4].status in ("ok", "weak")
+    assert 20.0 <= summary["delay_2hz_ms"] <= 23.0
+    assert summary["pe_delay_ms"] == summary["delay_2hz_ms"]
+    # model-spec 5.4, one KF pass with the own G0,2: [-0.0212, 0.0060, 0.0135, 0.0013]
+    np.testing.assert_allclose(summary["x0_kf"], [-0.0212, 0.0060, 0.0135, 0.0013], atol=1e-3)
+    assert len(summary["x0_ls"]) == 4 and len(summary["kfadc_theta0"]) == 4
+    assert sum(summary["kfadc_theta0"]) == pytest.approx(1.0, abs=0.05)  # a unity-DC inverse
+
+
+def test_identification_outputs(paper_identification):
+    folder, models, summary = paper_identification
+    assert list(models.columns[:5]) == ["order", "numerator", "denominator", "fit_pct", "inverse_coefficients"]
+    for row in models.itertuples():
+        assert row.denominator[0] == 1.0 and len(row.denominator) == row.order + 1
+    hist = pd.read_parquet(folder / "identification.parquet")
+    assert list(hist.columns) == ["t_s", "u_m", "y_m", "force_n"] and len(hist) == 60 * 1024
+    assert fit_pct(hist.y_m.to_numpy(), hist.y_m.to_numpy()) == 100.0
+    frf = pd.read_parquet(folder / "frequency_response.parquet")
+    assert {"f_hz", "H_real", "H_imag", "coherence"} <= set(frf.columns)
+    assert summary["provenance"]["config"]["identification"]["orders"] == [1, 2, 3, 4]
+
+
+def test_tracking_study_uses_exactly_the_identified_coefficients(paper_identification, tmp_path):
+    folder, models, _ = paper_identification
+    row = models.set_index("order").loc[3]
+    body = textwrap.dedent(f"""\
+        study: from_ident
+        signals:
+          sine: {{type: sine, frequency_hz: 2.0, amplitude_m: 0.005, duration_s: 1.0}}
+        controllers:
+          im_identified: {{type: im, nominal: {{from: {folder}, order: 3}}}}
+          im_explicit: {{type: im, nominal: {{numerator: {[float(v) for v in row.numerator]}, denominator: {[float(v) for v in row.denominator]}}}}}
+          aem_ac: {{x0: {{from: {folder}, estimator: kf}}}}
+        """)
+    cfg = tmp_path / "s.yaml"
+    cfg.write_text(body)
+    study = load_study(cfg)
+    nominal = study.runs[0]["params"]["controller"]["nominal"]
+    assert nominal["numerator"] == list(row.numerator) and nominal["denominator"] == list(row.denominator)
+    assert "order 3" in nominal["source"]
+    summary = json.loads((folder / "summary.json").read_text())
+    assert study.runs[2]["params"]["controller"]["x0"] == summary["x0_kf"]
+    res = cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "out"), "-q"])
+    assert res.exit_code == 0, res.output
+    df = pd.read_parquet(tmp_path / "out" / "from_ident" / "indicators.parquet").set_index("controller")
+    for col in ["j1_delay_ms", "j2_nrms_pct", "j3_peak_pct"]:
+        assert df.loc["im_identified", col] == df.loc["im_explicit", col]
+
+
+@pytest.mark.parametrize("ref, words", [
+    ("{from: nowhere, order: 2}", "identification result not found"),
+    ("{from: IDENT, order: 5}", "expected 1, 2, 3 or 4"),
+    ("{from: IDENT, order: 2, extra: 1}", "expected {from, order}"),
+])
+def test_bad_identification_reference_fails_before_any_run(paper_identification, tmp_path, ref, words):
+    folder, _, _ = paper_identification
+    cfg = tmp_path / "s.yaml"
+    cfg.write_text("study: s\nsignals:\n  a: {type: sine, frequency_hz: 2, amplitude_m: 0.005, duration_s: 1}\n"
+                   f"controllers:\n  im:\n    nominal: {ref.replace('IDENT', str(folder))}\n")
+    res = cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "out")])
+    assert res.exit_code == 2
+    assert f"{cfg}:6: controllers.im.nominal" in res.output and words in res.output
+    assert not (tmp_path / "out").exists()
+
+
+def test_malformed_identification_result(tmp_path):
+    bad = tmp_path / "ident"
+    bad.mkdir()
+    (bad / "nominal_models.parquet").write_text("not parquet")
+    cfg = tmp_path / "s.yaml"
+    cfg.write_text("study: s\nsignals:\n  a: {type: sine, frequency_hz: 2, amplitude_m: 0.005, duration_s: 1}\n"
+                   f"controllers:\n  im: {{nominal: {{from: {bad}, order: 2}}}}\n")
+    res = cli.invoke(app, ["validate", str(cfg)])
+    assert res.exit_code == 2 and "nominal_models.parquet" in res.output and "not a readable Parquet" in res.output
+
+
+@pytest.mark.parametrize("edit, field", [
+    ("orders: [1, 5]", "identification.orders"),
+    ("frf_band_hz: [0.1, 20.0]", "identification"),
+    ("signal: {type: chirp, f0_hz: 1.0, f1_hz: 1.0, amplitude_m: 0.005, duration_s: 10}", "identification"),
+])
+def test_bad_identification_config(tmp_path, edit, field):
+    cfg = tmp_path / "i.yaml"
+    cfg.write_text(f"study: i\nkind: identify\nidentification:\n  {edit}\n")
+    res = cli.invoke(app, ["identify", str(cfg), "--out", str(tmp_path / "out")])
+    assert res.exit_code == 2 and f"{cfg}:" in res.output and field in res.output
+
+
+def test_identify_command_rejects_a_tracking_study(tmp_path):
+    res = cli.invoke(app, ["identify", str(ROOT / "configs" / "quickstart.yaml"), "--out", str(tmp_path)])
+    assert res.exit_code == 2 and "expected identify" in res.output
+
+
+def test_a_chirp_below_the_dynamics_gives_weak_models_not_silent_ones():
+    # 0.1-0.5 Hz does not excite the plant's 10-100 Hz dynamics: orders 3-4 add nothing
+    sig = CHIRP.model_copy(update={"f1_hz": 0.5})
+    data = run_identification_test(sig, FS)
+    fits, _ = fit_nominal_models(data.u, data.y, FS, [1, 2, 3, 4], (0.1, 0.5))
+    assert [f.status for f in fits][2:] == ["weak", "weak"]
+    assert "does not determine" in fits[3].message
+
+
+def test_held_and_continuous_input_differ_as_model_spec_says(paper_identification):
+    # spec 5.2: with ZOH commands the identified G0,2 is slower (reference: 8913/(s^2+187.5s+8914))
+    held = run_identification_test(CHIRP, FS, input_mode="held")
+    fit = fit_nominal_models(held.u, held.y, FS, [2], (0.1, 10.0))[0][0]
+    np.testing.assert_allclose(fit.denominator, [1, 187.5, 8914], rtol=0.02)
+    cont = paper_identification[1].set_index("order").loc[2]
+    assert fit.denominator[1] < 0.95 * cont.denominator[1] and fit.denominator[2] < 0.95 * cont.denominator[2]
+
+
+def test_kf_pass_matches_the_naive_update(rng):
+    H = rng.normal(size=(200, 4)) * 5e-3
+    z = H @ np.array([0.1, -0.2, 0.05, 0.3]) + 1e-5 * rng.normal(size=200)
+    xhat, P, hist = np.zeros(4), np.eye(4), np.zeros((200, 4))
+    kf_pass(H, z, xhat, P, 1e-4, hist)
+    x_ref, P_ref = np.zeros(4), np.eye(4)
+    for k in range(200):
+        x_ref, P_ref, _ = naive.kf_update_naive(x_ref, P_ref, H[k], z[k], 1e-4)
+        np.testing.assert_allclose(hist[k], x_ref, rtol=1e-10, atol=1e-15)
+    np.testing.assert_allclose(P, P_ref, rtol=1e-9, atol=1e-15)
+
+
+def test_kfadc_theta0_recovers_a_known_fir_inverse(rng):
+    y = rng.normal(size=2000)
+    theta = np.array([1.5, -0.8, 0.4, -0.1])
+    u = np.zeros_like(y)
+    # d^c_{k-1} = theta' [d^m_k .. d^m_{k-3}]
+    for k in range(3, len(y)):
+        u[k - 1] = theta @ y[k - 3 : k + 1][::-1]
+    np.testing.assert_allclose(kfadc_theta0(u, y, 4), theta, rtol=1e-9)
