@@ -3,6 +3,8 @@
 Values are SI; Table 1's per-kPa quantities are converted as model-spec section 0 explains.
 """
 
+from typing import Literal
+
 from pydantic import BaseModel, ConfigDict, Field, StrictBool
 
 from .kernels.plant import PlantConsts
@@ -59,6 +61,10 @@ class DamperParams(_Frozen):
 class PlantParams(_Frozen):
     """The control plant: actuator, damper and the divergence bound."""
 
+    model: Literal["servo_hydraulic", "ideal"] = Field(
+        "servo_hydraulic",
+        description="servo_hydraulic: model-spec 1; ideal: the piston reaches d^c_k at t_k+1, moving linearly",
+    )
     actuator: ActuatorParams = ActuatorParams()
     damper: DamperParams = DamperParams()
     stroke_limit: float = Field(0.125, gt=0, description="|d^m| beyond this is a divergence [m]")

@@ -9,9 +9,19 @@ from .controllers import ControllerSpec, NoneController, build_controller, n_par
 from .kernels import tracking as TK
 from .plant import PlantParams, plant_consts
 
-STATUS_WORDS = {TK.STATUS_OK: "ok", TK.STATUS_NONFINITE: "diverged", TK.STATUS_STROKE: "diverged"}
-STATUS_REASONS = {TK.STATUS_OK: "", TK.STATUS_NONFINITE: "non-finite command or plant state",
-                  TK.STATUS_STROKE: "piston beyond the stroke limit"}
+STATUS_WORDS = {TK.STATUS_OK: "ok", TK.STATUS_NONFINITE: "diverged", TK.STATUS_STROKE: "diverged",
+                TK.STATUS_BOUND: "diverged"}
+STATUS_REASONS = {TK.STATUS_OK: "", TK.STATUS_NONFINITE: "non-finite command, plant or structure state",
+                  TK.STATUS_STROKE: "piston beyond the stroke limit",
+                  TK.STATUS_BOUND: "a floor displacement beyond the structure's bound"}
+PLANT_MODES = {"servo_hydraulic": TK.PLANT_SERVO, "ideal": TK.PLANT_IDEAL}
+
+
+def no_frame():
+    """Size-1 placeholders for the kernel's NS arguments (prescribed tracking)."""
+    one = np.zeros(1)
+    return TK.FrameArrays(Phi=np.zeros((1, 1)), Psi=np.zeros((1, 1)), ga=one.copy(), gf=one.copy(), y=one.copy(),
+                          y_prev=one.copy(), y_next=one.copy(), ag=one.copy(), floors=np.zeros((1, 1)))
 
 
 @dataclass
@@ -71,7 +81,8 @@ def simulate_tracking(d, fs: float, controller: ControllerSpec = NoneController(
     dm = np.full(N, np.nan)
     force = np.full(N, np.nan)
     t0 = perf_counter()
-    status, k_stop = TK.run_tracking(d, float(fs), int(substeps), P, float(plant.stroke_limit), c, a, s, dm, force)
+    status, k_stop = TK.run_tracking(d, float(fs), int(substeps), P, PLANT_MODES[plant.model],
+                                     float(plant.stroke_limit), c, a, s, dm, force, 0, 0.0, no_frame())
     kernel_s = perf_counter() - t0
     q = n_params(controller)
     n = k_stop

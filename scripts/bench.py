@@ -66,14 +66,16 @@ def make_case(n_ticks=None):
 def run_kernel(d, spec, plant, P):
     """One kernel call on freshly built arrays; returns (seconds, status, k_stop, dm)."""
     from rths.controllers import build_controller
-    from rths.kernels.tracking import run_tracking
+    from rths.kernels.tracking import PLANT_SERVO, run_tracking
+    from rths.simulate import no_frame
 
     c, a = build_controller(spec, FS, len(d))
     s = np.zeros(6)
     dm = np.full(len(d), np.nan)
     force = np.full(len(d), np.nan)
     t0 = time.perf_counter()
-    status, k_stop = run_tracking(d, FS, N_SUB, P, float(plant.stroke_limit), c, a, s, dm, force)
+    status, k_stop = run_tracking(d, FS, N_SUB, P, PLANT_SERVO, float(plant.stroke_limit), c, a, s, dm, force,
+                                  0, 0.0, no_frame())
     return time.perf_counter() - t0, int(status), int(k_stop), dm
 
 
@@ -168,7 +170,8 @@ def main():
     cold_compile_s = cold["first_call_s"] - cold["second_call_s"]
 
     # 2. first call in this process (from the on-disk cache if it is warm and current)
-    from rths.kernels.tracking import run_tracking
+    from rths.kernels.tracking import PLANT_SERVO, run_tracking
+    from rths.simulate import no_frame
 
     d, spec, plant, P = make_case()
     n_ticks = len(d)

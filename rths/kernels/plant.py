@@ -118,6 +118,14 @@ def rk4_substep(qp, xv, pL, x, v, E, u0, um, u1, h, P):
 
 
 @njit(cache=True, inline="always")
+def plant_tick(qp, xv, pL, x, v, E, xc, n_sub, h, P):
+    """The state after ``n_sub`` RK4 steps of ``h`` seconds under the held command ``xc``."""
+    for _ in range(n_sub):
+        qp, xv, pL, x, v, E = rk4_substep(qp, xv, pL, x, v, E, xc, xc, xc, h, P)
+    return qp, xv, pL, x, v, E
+
+
+@njit(cache=True, inline="always")
 def plant_advance(s, xc, n_sub, h, P):
     """Integrate the plant state ``s`` in place over ``n_sub`` RK4 steps of ``h`` seconds.
 
@@ -129,7 +137,4 @@ def plant_advance(s, xc, n_sub, h, P):
     h : float, sub-step [s] (tick length / n_sub).
     P : PlantConsts.
     """
-    qp, xv, pL, x, v, E = s[0], s[1], s[2], s[3], s[4], s[5]
-    for _ in range(n_sub):
-        qp, xv, pL, x, v, E = rk4_substep(qp, xv, pL, x, v, E, xc, xc, xc, h, P)
-    s[0], s[1], s[2], s[3], s[4], s[5] = qp, xv, pL, x, v, E
+    s[0], s[1], s[2], s[3], s[4], s[5] = plant_tick(s[0], s[1], s[2], s[3], s[4], s[5], xc, n_sub, h, P)

@@ -1,57 +1,100 @@
-"""Closed loop for prescribed-displacement tracking: controller + plant, one tick at a time."""
+"""The closed loop: controller + plant, and optionally the numerical substructure (vRTHS).
+
+One kernel serves prescribed-displacement tracking and virtual RTHS, so that the
+controllers exist once. In vRTHS mode the desired displacement d_k is the NS floor-1
+displacement, and the NS is advanced with the force measured at t_k (model-spec 4.4).
+"""
+
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from .controllers import (CTRL_IM, CTRL_NONE, CTRL_PROPOSED, REGRESSOR_AHEAD, REGRESSOR_CAUSAL,
                           _fill_regressor, _nominal_advance, _nominal_output)
+from .frame import bouc_wen_advance, frame_step
 from .inverse_model import im_apply
 from .kalman import kf_update
-from .plant import damper_force, plant_advance
+from .plant import damper_force, plant_tick
 
 STATUS_OK = 0
 STATUS_NONFINITE = 1  # a command or plant state became NaN/inf
 STATUS_STROKE = 2  # the piston left the stroke limit
+STATUS_BOUND = 3  # a NS floor displacement beyond the structure's bound
+
+PLANT_SERVO = 0  # the servo-hydraulic actuator of model-spec 1 (RK4 sub-stepped)
+PLANT_IDEAL = 1  # an ideal actuator: x(t_k+1) = d^c_k, moving linearly over the tick
+
+
+class FrameArrays(NamedTuple):
+    """The numerical substructure (see :mod:`rths.kernels.frame`); size-1 dummies when off."""
+
+    Phi: np.ndarray  # (m, m)
+    Psi: np.ndarray  # (m, m)
+    ga: np.ndarray  # (m,)
+    gf: np.ndarray  # (m,)
+    y: np.ndarray  # (m,) state at t_k, overwritten
+    y_prev: np.ndarray  # (m,)
+    y_next: np.ndarray  # (m,) work
+    ag: np.ndarray  # (N,) ground acceleration at t_k [m/s^2] (read only when active)
+    floors: np.ndarray  # (N, n) written: NS floor displacements at t_k [m]
 
 
 @njit(cache=True)
-def run_tracking(d, fs, n_sub, P, stroke_limit, c, a, s, dm, force):
-    """Track ``d`` through the plant with the controller ``c``/``a`` (model-spec 0 timing).
+def run_tracking(d, fs, n_sub, P, plant_mode, stroke_limit, c, a, s, dm, force, ns_active, ns_bound, f):
+    """Run the loop of model-spec 0 for ``d.shape[0]`` ticks.
 
-    Tick k: read d^m_k = x(t_k) and the force, compute d^c_k, hold it while the plant is
-    integrated over [t_k, t_k+1).
+    Tick k: read d^m_k = x(t_k) and the force; (vRTHS) take d_k from the NS; compute d^c_k;
+    hold it while the plant is integrated over [t_k, t_k+1); (vRTHS) advance the NS with the
+    force of t_k.
 
     Parameters
     ----------
-    d : (N,) float64, desired displacement [m].
-    fs : float, controller rate [Hz].
-    n_sub : int, RK4 sub-steps per tick.
-    P : PlantConsts.
-    stroke_limit : float, |x| beyond which the run is declared diverged [m].
+    d : (N,) float64, desired displacement [m]; written in vRTHS mode.
+    fs : float, controller rate [Hz]; n_sub : int, RK4 sub-steps per tick.
+    P : PlantConsts; plant_mode : PLANT_*; stroke_limit : |x| bound [m].
     c, a : CtrlConsts, CtrlArrays (see :mod:`rths.kernels.controllers`).
     s : (6,) float64, plant state, overwritten (initial state on entry).
     dm, force : (N,) float64, written: measured displacement [m], damper force [N].
+    ns_active : int, 1 for vRTHS; ns_bound : |NS floor displacement| bound [m].
+    f : FrameArrays.
 
     Returns
     -------
-    status : int, STATUS_*.
-    k_stop : int, number of ticks completed (N when status is OK).
+    status : int, STATUS_*; k_stop : int, ticks completed (N when status is OK).
     """
     N = d.shape[0]
     h = 1.0 / (fs * n_sub)
+    dt = 1.0 / fs
     # unpacked once: see rths.kernels.controllers on why the controller is written out here
     im_w, An, Bn, Cn, z, z_next = a.im_w, a.An, a.Bn, a.Cn, a.z, a.z_next
     xhat, Pk, hreg, Ph, S = a.xhat, a.P, a.h, a.Ph, a.S
     dc_hist, dff_hist, r_hist, da_hist, dfb_hist, xhat_hist = a.dc, a.dff, a.r, a.da, a.dfb, a.xhat_hist
+    Phi, Psi, ga, gf, y, y_prev, y_next, ag, floors = f.Phi, f.Psi, f.ga, f.gf, f.y, f.y_prev, f.y_next, f.ag, f.floors
+    n_floors = floors.shape[1]
+    qp, xv, pL, x, v, E = s[0], s[1], s[2], s[3], s[4], s[5]
+    status, k_stop = STATUS_OK, N
     for k in range(N):
-        # 1. sensor: d^m_k = x(t_k) responds to commands up to d^c_{k-1} (model-spec 0)
-        x = s[3]
+        # 1. sensors: d^m_k = x(t_k) responds to commands up to d^c_{k-1} (model-spec 0)
         dm[k] = x
-        force[k] = damper_force(s[4], s[5], P)
-        if not np.isfinite(x) or not np.isfinite(force[k]):
-            return STATUS_NONFINITE, k
+        fk = damper_force(v, E, P)
+        force[k] = fk
+        if not np.isfinite(x) or not np.isfinite(fk):
+            status, k_stop = STATUS_NONFINITE, k
+            break
         if abs(x) > stroke_limit:
-            return STATUS_STROKE, k
+            status, k_stop = STATUS_STROKE, k
+            break
+        if ns_active == 1:
+            for i in range(n_floors):
+                floors[k, i] = y[i]
+                if not np.isfinite(y[i]):
+                    status, k_stop = STATUS_NONFINITE, k
+                elif abs(y[i]) > ns_bound:
+                    status, k_stop = STATUS_BOUND, k
+            if status != STATUS_OK:
+                break
+            d[k] = y[0]  # the NS floor-1 displacement is the desired displacement
 
         # 2. controller (model-spec 3.3 "Per tick")
         dc = d[k]
@@ -91,8 +134,19 @@ def run_tracking(d, fs, n_sub, P, stroke_limit, c, a, s, dm, force):
                     xhat_hist[k, j] = xhat[j]
         dc_hist[k] = dc
         if not np.isfinite(dc):
-            return STATUS_NONFINITE, k
+            status, k_stop = STATUS_NONFINITE, k
+            break
 
         # 3. hold d^c_k over [t_k, t_k+1) while the plant is integrated
-        plant_advance(s, dc, n_sub, h, P)
-    return STATUS_OK, N
+        if plant_mode == PLANT_IDEAL:
+            v = (dc - x) * fs
+            E = bouc_wen_advance(E, v, dt, n_sub, P)
+            x = dc
+        else:
+            qp, xv, pL, x, v, E = plant_tick(qp, xv, pL, x, v, E, dc, n_sub, h, P)
+
+        # 4. (vRTHS) the NS moves under the ground motion and the force measured at t_k
+        if ns_active == 1:
+            frame_step(Phi, Psi, ga, gf, y, y_prev, y_next, ag[k], fk)
+    s[0], s[1], s[2], s[3], s[4], s[5] = qp, xv, pL, x, v, E
+    return status, k_stop
