@@ -20,3 +20,9 @@ controllers:
   proposed:                                  # AEM-AC + PI, K_p = 2, K_I = 1 1/s on S = sum xi dt
     kp: 2.0
     ki: 1.0
+
+vrths:                                       # virtual RTHS of the paper's 3-story frame
+  structure: {preset: paper_3story}
+  records:
+    synthetic: {type: synthetic, seed: 1, duration_s: 20.0}   # Kanai-Tajimi; no file needed
+  scaling: {pga_g: [0.4]}

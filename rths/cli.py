@@ -47,11 +47,15 @@ def _fmt(v, digits=3):
 
 def _summary(df, axes, console):
     table = Table(title="indicators", show_lines=False)
-    for col in ["signal", "controller", *axes, "status", "J1 [ms]", "J2 [%]", "J3 [%]"]:
+    # the floor-1 global indicators when the study has vRTHS runs
+    globals_ = [c for c in ("j4_nrms_floor1_pct", "j7_peak_floor1_pct") if c in df.columns]
+    heads = {"j4_nrms_floor1_pct": "J4 [%]", "j7_peak_floor1_pct": "J7 [%]"}
+    for col in ["signal", "controller", *axes, "status", "J1 [ms]", "J2 [%]", "J3 [%]", *[heads[c] for c in globals_]]:
         table.add_column(escape(col), justify="right" if col.startswith("J") else "left", no_wrap=True)
     for _, r in df.iterrows():
         table.add_row(str(r["signal"]), str(r["controller"]), *[_fmt(r[a]) for a in axes], str(r["status"]),
-                      _fmt(r["j1_delay_ms"], 2), _fmt(r["j2_nrms_pct"]), _fmt(r["j3_peak_pct"]))
+                      _fmt(r["j1_delay_ms"], 2), _fmt(r["j2_nrms_pct"]), _fmt(r["j3_peak_pct"]),
+                      *[_fmt(r[c]) for c in globals_])
     console.print(table)
 
 

@@ -10,46 +10,43 @@ import hashlib
 import itertools
 import json
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, Optional
 
-from pydantic import BaseModel, ConfigDict, Field, StrictBool, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, StrictBool, ValidationError, field_validator, model_validator
 
 from .controllers import CONTROLLER_TYPES, ControllerSpec
 from .errors import ConfigError, InputFileError
 from .identification import IdentificationSettings, load_identified_nominal, load_identified_vector
+from .ground_motions import FileRecordSpec, RecordSpec
 from .indicators import IndicatorSettings
 from .plant import PlantParams
-from .signals import CsvSignal, SignalSpec, read_displacement_csv, resolve
+from .signals import CsvSignal, ReferenceResponseSignal, SignalSpec, read_displacement_csv, resolve
+from .structures import StructureSpec
+from .vrths import ScalingSpec
 from .yamlio import load_with_lines, parse_scalar
 
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
 
 
-class StudyConfig(BaseModel):
-    """A tracking study (see README, "Config reference")."""
+class _RunStudy(BaseModel):
+    """What tracking and vRTHS studies share: rate, plant, indicators, controllers, sweep."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     study: str = Field(pattern=NAME_PATTERN, description="name; results go to DIR/<study>/")
-    kind: Literal["tracking"] = "tracking"
     description: str = ""
     sample_rate_hz: float = Field(1024.0, gt=0, description="controller rate f_s [Hz]")
     substeps: int = Field(2, ge=1, le=4096, description="RK4 plant sub-steps per controller tick (default measured, README)")
     plant: PlantParams = PlantParams()
     indicators: IndicatorSettings = IndicatorSettings()
-    signals: dict[str, SignalSpec] = Field(min_length=1)
     controllers: dict[str, ControllerSpec] = Field(min_length=1)
     sweep: dict[str, list[Any]] = Field(default_factory=dict, description="dotted key -> values")
     save_histories: StrictBool = False
 
-    @field_validator("signals", "controllers")
+    @field_validator("controllers")
     @classmethod
     def _names(cls, v):
-        import re
-
-        for name in v:
-            if not re.match(NAME_PATTERN, name):
-                raise ValueError(f"name {name!r}: expected letters, digits, '_', '.', '-'")
+        _check_names(v)
         return v
 
     @field_validator("sweep")
@@ -59,6 +56,55 @@ class StudyConfig(BaseModel):
             if not values:
                 raise ValueError(f"{key}: expected a non-empty list of values")
         return v
+
+
+def _check_names(mapping):
+    import re
+
+    for name in mapping:
+        if not re.match(NAME_PATTERN, name):
+            raise ValueError(f"name {name!r}: expected letters, digits, '_', '.', '-'")
+
+
+class VrthsSettings(BaseModel):
+    """Virtual RTHS (``vrths:`` of a study): every record at every scaling, every controller."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    structure: StructureSpec = StructureSpec(preset="paper_3story")
+    integrator: Literal["cdm", "zoh"] = Field("cdm", description="NS and reference integrator (model-spec 4.4)")
+    bound_m: float = Field(1.0, gt=0, description="|floor displacement| beyond this is a divergence [m]")
+    records: dict[str, RecordSpec] = Field(min_length=1)
+    scaling: ScalingSpec = ScalingSpec(pga_g=[0.4])
+    pad_s: float = Field(0.0, ge=0, description="seconds of zero ground motion appended (free vibration)")
+    duration_s: Optional[float] = Field(None, gt=0, description="part of each record used (default: all)")
+
+    @field_validator("records")
+    @classmethod
+    def _record_names(cls, v):
+        _check_names(v)
+        return v
+
+
+class StudyConfig(_RunStudy):
+    """A study: prescribed ``signals`` and/or ``vrths`` cases, each through every controller
+    (see README, "Config reference")."""
+
+    kind: Literal["tracking"] = "tracking"
+    signals: dict[str, SignalSpec] = Field(default_factory=dict)
+    vrths: Optional[VrthsSettings] = None
+
+    @field_validator("signals")
+    @classmethod
+    def _signal_names(cls, v):
+        _check_names(v)
+        return v
+
+    @model_validator(mode="after")
+    def _something_to_run(self):
+        if not self.signals and self.vrths is None:
+            raise ValueError("expected signals (prescribed displacements) or vrths (virtual RTHS), found neither")
+        return self
 
 
 class IdentifyConfig(BaseModel):
@@ -80,6 +126,7 @@ class IdentifyConfig(BaseModel):
 
 
 KINDS = {"tracking": StudyConfig, "identify": IdentifyConfig}
+RUN_KINDS = ("tracking",)
 
 
 class Study:
@@ -132,7 +179,8 @@ def _clean_path(raw, loc):
     return tuple(path)
 
 
-UNION_TAGS = set(CONTROLLER_TYPES) | {"sine", "chirp", "csv", "table4", "explicit"}
+UNION_TAGS = set(CONTROLLER_TYPES) | {"sine", "chirp", "csv", "reference_response", "table4", "explicit",
+                                     "file", "synthetic"}
 
 
 SET_LINE = "--set"  # marks a value that came from the command line
@@ -192,26 +240,61 @@ def _check_sweep_targets(raw, lines, source):
         where = f"{_where(source, _line_of(lines, ('sweep', key)))}: sweep.{key}"
         if parts[0] == "sweep" or parts[0] == "study":
             issues.append((where, f"cannot sweep {parts[0]!r}"))
-        elif parts[0] in ("signals", "controllers"):
-            names = raw.get(parts[0]) or {}
-            if len(parts) < 3:
-                issues.append((where, f"expected {parts[0]}.NAME.FIELD"))
-            elif parts[1] not in names:
-                issues.append((where, f"no {parts[0][:-1]} named {parts[1]!r} (have: {', '.join(names)})"))
+        elif parts[0] in ("signals", "controllers") or parts[:2] == ["vrths", "records"]:
+            group = parts[:2] if parts[0] == "vrths" else parts[:1]
+            node = raw
+            for g in group:
+                node = node.get(g) if isinstance(node, dict) else None
+            names = node if isinstance(node, dict) else {}
+            rest = parts[len(group):]
+            if len(rest) < 2:
+                issues.append((where, f"expected {'.'.join(group)}.NAME.FIELD"))
+            elif rest[0] not in names:
+                issues.append((where, f"no {group[-1][:-1]} named {rest[0]!r} (have: {', '.join(names)})"))
     return issues
 
 
 def _check_signal_files(raw, lines, source, base_dir):
-    """Every CSV signal file is read once before any run, so a bad file fails early."""
+    """Every signal and record file is read once before any run, so a bad file fails early."""
+    from .ground_motions import read_record
+
     issues = []
+
+    def check(path_key, reader, name_for_error=None):
+        *prefix, _ = path_key
+        node = raw
+        for part in prefix:
+            node = node.get(part) if isinstance(node, dict) else None
+        path = node.get("path") if isinstance(node, dict) else None
+        if not isinstance(path, str):
+            return
+        try:
+            reader(resolve(path, base_dir), node)
+        except InputFileError as exc:
+            where = _where(source, _line_of(lines, path_key))
+            label = f"record {name_for_error!r}: " if name_for_error else ""
+            issues.append((f"{where}: {'.'.join(path_key)}", label + str(exc)))
+
+    def read_csv(path, node):
+        read_displacement_csv(path)
+
+    def read_rec(path, node):
+        var = node.get("variable") if isinstance(node.get("variable"), str) else None
+        read_record(path, var)
+
     sigs = raw.get("signals")
     for name, spec in (sigs.items() if isinstance(sigs, dict) else []):
-        if isinstance(spec, dict) and spec.get("type") == "csv" and isinstance(spec.get("path"), str):
-            try:
-                read_displacement_csv(resolve(spec["path"], base_dir))
-            except InputFileError as exc:
-                where = _where(source, _line_of(lines, ("signals", name, "path")))
-                issues.append((f"{where}: signals.{name}.path", str(exc)))
+        if isinstance(spec, dict) and spec.get("type") == "csv":
+            check(("signals", name, "path"), read_csv)
+        elif isinstance(spec, dict) and spec.get("type") == "reference_response":
+            rec = spec.get("record")
+            if isinstance(rec, dict) and rec.get("type") == "file":
+                check(("signals", name, "record", "path"), read_rec, name)
+    vr = raw.get("vrths")
+    recs = vr.get("records") if isinstance(vr, dict) else None
+    for name, spec in (recs.items() if isinstance(recs, dict) else []):
+        if isinstance(spec, dict) and spec.get("type") == "file":
+            check(("vrths", "records", name, "path"), read_rec, name)
     return issues
 
 
@@ -298,7 +381,7 @@ def load_study(path, overrides: list[str] = ()) -> Study:
     if kind not in KINDS:
         where = _where(source, _line_of(lines, ("kind",)))
         raise ConfigError([(f"{where}: kind", f"expected one of {', '.join(KINDS)}, found {kind!r}")])
-    if kind == "tracking":
+    if kind in RUN_KINDS:
         _fill_controller_types(raw)
         issues += _check_sweep_targets(raw, lines, source)
         issues += _check_signal_files(raw, lines, source, base_dir)
@@ -309,7 +392,7 @@ def load_study(path, overrides: list[str] = ()) -> Study:
         issues += _validation_issues(exc, raw, lines, source)
     if issues:
         raise ConfigError(sorted(issues, key=_issue_order))
-    runs = expand_runs(config, raw, lines, source, base_dir) if kind == "tracking" else []
+    runs = expand_runs(config, raw, lines, source, base_dir) if kind in RUN_KINDS else []
     return Study(config, raw, source, base_dir, runs)
 
 
@@ -333,9 +416,44 @@ def _axis_applies(key: str, signal: str, controller: str) -> bool:
     parts = key.split(".")
     if parts[0] == "signals":
         return parts[1] == signal
+    if parts[:2] == ["vrths", "records"]:
+        return signal.split("@")[0] == parts[2]
     if parts[0] == "controllers":
         return parts[1] == controller
     return True
+
+
+def _with_digest(record: dict, base_dir: Path, digests: dict) -> dict:
+    # a record file's content is part of the run's identity
+    if record.get("type") == "file":
+        path = resolve(record["path"], base_dir)
+        if path.is_file():
+            record = dict(record, sha256=_file_digest(path, digests))
+    return record
+
+
+def _cases(cfg, base_dir: Path, digests: dict):
+    """What each controller is run on: (name, parameters, extra row columns) per case."""
+    for name, sig in cfg.signals.items():
+        p = sig.model_dump(mode="json")
+        if isinstance(sig, CsvSignal):
+            p["sha256"] = _file_digest(resolve(sig.path, base_dir), digests)
+        elif isinstance(sig, ReferenceResponseSignal):
+            p["record"] = _with_digest(p["record"], base_dir, digests)
+        yield name, {"signal": p}, {}
+    v = cfg.vrths
+    if v is None:
+        return
+    for name, rec in v.records.items():
+        for value in v.scaling.values:
+            exp = {
+                "record_name": name, "record": _with_digest(rec.model_dump(mode="json"), base_dir, digests),
+                v.scaling.mode: value, "pad_s": v.pad_s, "duration_s": v.duration_s,
+                "structure": v.structure.model_dump(mode="json", exclude_none=True),
+                "integrator": v.integrator, "bound_m": v.bound_m,
+            }
+            cols = {"record": name, "pga_g": value if v.scaling.mode == "pga_g" else None}
+            yield f"{name}@{value:g}" + ("g" if v.scaling.mode == "pga_g" else "x"), {"vrths": exp}, cols
 
 
 def expand_runs(config: StudyConfig, raw: dict, lines: dict, source: str, base_dir: Path):
@@ -361,18 +479,14 @@ def expand_runs(config: StudyConfig, raw: dict, lines: dict, source: str, base_d
                 continue
         else:
             cfg = config
-        for sig_name, sig in cfg.signals.items():
-            sig_params = sig.model_dump(mode="json")
-            if isinstance(sig, CsvSignal):
-                # the file's content is part of the run's identity
-                sig_params["sha256"] = _file_digest(resolve(sig.path, base_dir), digests)
+        for case_name, case_params, case_cols in _cases(cfg, base_dir, digests):
             for ctrl_name, ctrl in cfg.controllers.items():
                 params = {
                     "sample_rate_hz": cfg.sample_rate_hz,
                     "substeps": cfg.substeps,
                     "plant": cfg.plant.model_dump(mode="json"),
                     "indicators": cfg.indicators.model_dump(mode="json"),
-                    "signal": sig_params,
+                    **case_params,
                     "controller": ctrl.model_dump(mode="json"),
                 }
                 rid = run_id_of(params)
@@ -380,11 +494,11 @@ def expand_runs(config: StudyConfig, raw: dict, lines: dict, source: str, base_d
                     continue
                 seen.add(rid)
                 axis_values = {
-                    k: (v if _axis_applies(k, sig_name, ctrl_name) else None) for k, v in zip(axes, point)
+                    k: (v if _axis_applies(k, case_name, ctrl_name) else None) for k, v in zip(axes, point)
                 }
                 runs.append({
-                    "run_id": rid, "study": cfg.study, "signal": sig_name, "controller": ctrl_name,
-                    "axes": axis_values, "params": params,
+                    "run_id": rid, "study": cfg.study, "signal": case_name, "controller": ctrl_name,
+                    "axes": axis_values, "params": params, "columns": case_cols,
                 })
     if issues:
         # the same problem at many sweep points is reported once

@@ -29,14 +29,17 @@ from pydantic import TypeAdapter
 
 from . import __version__
 from .controllers import ControllerSpec
+from .ground_motions import RecordSpec
 from .indicators import IndicatorSettings, tracking_indicators
 from .plant import PlantParams
-from .signals import CsvSignal, SignalSpec
+from .signals import SignalSpec
+from .vrths import global_indicator_names, global_indicators
 from .simulate import simulate_tracking
 
 INDICATOR_COLUMNS = ["j1_delay_ms", "j2_nrms_pct", "j3_peak_pct"]
 _SIGNAL = TypeAdapter(SignalSpec)
 _CONTROLLER = TypeAdapter(ControllerSpec)
+_RECORD = TypeAdapter(RecordSpec)
 
 
 def library_versions():
@@ -72,7 +75,42 @@ def _history_table(res, q):
             "dff_m": res.dff, "da_m": res.da, "dfb_m": res.dfb}
     for j in range(q):
         cols[f"xhat_{j + 1}"] = res.xhat[:, j]
+    if hasattr(res, "ns_floors"):
+        n = len(res.ns_floors)
+        for i in range(res.ns_floors.shape[1]):
+            cols[f"ns_floor{i + 1}_m"] = res.ns_floors[:, i]
+        for i in range(res.ref_floors.shape[1]):
+            cols[f"ref_floor{i + 1}_m"] = res.ref_floors[:n, i]
+        cols["ref_force_n"] = res.ref_force[:n]
     return pa.table(cols)
+
+
+def _strip_digests(obj):
+    if isinstance(obj, dict):
+        return {k: _strip_digests(v) for k, v in obj.items() if k != "sha256"}
+    return obj
+
+
+def _simulate(p: dict, base_dir: Path, row: dict):
+    """The run's result (tracking or vRTHS); fills the case columns of ``row``."""
+    fs = p["sample_rate_hz"]
+    plant = PlantParams.model_validate(p["plant"])
+    ctrl = _CONTROLLER.validate_python(p["controller"])
+    if "signal" in p:
+        sig = _SIGNAL.validate_python(_strip_digests(p["signal"]))
+        d = sig.generate(fs, base_dir, plant)
+        return simulate_tracking(d, fs, ctrl, plant, p["substeps"])
+    from .ground_motions import G
+    from .structures import build_structure
+    from .vrths import prepare_ground_motion, simulate_vrths
+
+    v = p["vrths"]
+    rec = _RECORD.validate_python(_strip_digests(v["record"]))
+    ag, gm = prepare_ground_motion(rec, base_dir, fs, v["record_name"], pga_g=v.get("pga_g"),
+                                   factor=v.get("factor"), pad_s=v["pad_s"], duration_s=v["duration_s"])
+    row["pga_g"] = gm.pga / G
+    return simulate_vrths(build_structure(v["structure"]), ag, fs, ctrl, plant, p["substeps"], v["integrator"],
+                          v["bound_m"])
 
 
 def execute_run(run: dict, base_dir: str, histories_dir: str | None) -> dict:
@@ -81,18 +119,22 @@ def execute_run(run: dict, base_dir: str, histories_dir: str | None) -> dict:
     row = {"run_id": run["run_id"], "study": run["study"], "signal": run["signal"],
            "controller": run["controller"], "status": "ok", "message": "", "fail_time_s": np.nan}
     row.update({k: np.nan for k in INDICATOR_COLUMNS})
+    row.update(run.get("columns", {}))
     try:
         p = run["params"]
         fs = p["sample_rate_hz"]
-        sig = _SIGNAL.validate_python({k: v for k, v in p["signal"].items() if k != "sha256"})
-        d = sig.generate(fs, Path(base_dir)) if isinstance(sig, CsvSignal) else sig.generate(fs)
-        ctrl = _CONTROLLER.validate_python(p["controller"])
-        res = simulate_tracking(d, fs, ctrl, PlantParams.model_validate(p["plant"]), p["substeps"])
+        res = _simulate(p, Path(base_dir), row)
         row["kernel_s"] = res.kernel_s
+        settings = IndicatorSettings.model_validate(p["indicators"])
+        vrths = hasattr(res, "ns_floors")
+        if vrths:
+            row.update({k: np.nan for k in global_indicator_names(res.ref_floors.shape[1])})
         if res.status != "ok":
             row.update(status=res.status, message=res.reason, fail_time_s=res.fail_time_s)
         else:
-            row.update(tracking_indicators(res.d, res.dm, fs, IndicatorSettings.model_validate(p["indicators"])))
+            row.update(tracking_indicators(res.d, res.dm, fs, settings))
+            if vrths:
+                row.update(global_indicators(res.ref_floors, res.ns_floors, fs, settings))
         if histories_dir is not None:
             sink = pa.BufferOutputStream()
             pq.write_table(_history_table(res, res.xhat.shape[1]), sink)
@@ -127,13 +169,20 @@ def _axis_array(values):
 
 def results_table(study, rows: list[dict]) -> pa.Table:
     """The indicator table in expansion order, with provenance in the schema metadata."""
-    base = ["run_id", "study", "signal", "controller", "status", *INDICATOR_COLUMNS]
+    import re
+
+    extra = sorted({c for r in rows for c in r if re.match(r"^j\d+_", c) and c not in INDICATOR_COLUMNS},
+                   key=lambda c: int(re.match(r"^j(\d+)_", c).group(1)))
+    floats = set(INDICATOR_COLUMNS) | set(extra) | {"pga_g"}
+    case = ["record", "pga_g"] if getattr(study.config, "vrths", None) is not None else []
+    base = ["run_id", "study", "signal", *case, "controller", "status", *INDICATOR_COLUMNS, *extra]
     axes = list(study.config.sweep)
     tail = ["fail_time_s", "message", "wall_s", "kernel_s"]
     cols = {}
     for c in base:
         vals = [r.get(c) for r in rows]
-        cols[c] = pa.array(vals, type=pa.float64() if c in INDICATOR_COLUMNS else pa.string())
+        cols[c] = pa.array([np.nan if (v is None and c in floats) else v for v in vals],
+                           type=pa.float64() if c in floats else pa.string())
     for a in axes:
         cols[a] = _axis_array([r["axes"].get(a) for r in rows])
     for c in tail:

@@ -12,6 +12,8 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from .errors import InputFileError
+from .ground_motions import RecordSpec
+from .structures import StructureSpec
 
 
 class _Frozen(BaseModel):
@@ -27,7 +29,7 @@ class SineSignal(_Frozen):
     duration_s: float = Field(gt=0)
     ramp_s: float = Field(0.0, ge=0, description="cosine ramp-in length [s]; 0 = abrupt start")
 
-    def generate(self, fs: float) -> np.ndarray:
+    def generate(self, fs: float, base_dir: Path = Path("."), plant=None) -> np.ndarray:
         t = _time(self.duration_s, fs)
         return _ramp(t, self.ramp_s) * self.amplitude_m * np.sin(2 * np.pi * self.frequency_hz * t)
 
@@ -46,7 +48,7 @@ class ChirpSignal(_Frozen):
         rate = (self.f1_hz - self.f0_hz) / self.duration_s
         return 2 * np.pi * (self.f0_hz * t + 0.5 * rate * t * t)
 
-    def generate(self, fs: float) -> np.ndarray:
+    def generate(self, fs: float, base_dir: Path = Path("."), plant=None) -> np.ndarray:
         t = _time(self.duration_s, fs)
         return _ramp(t, self.ramp_s) * self.amplitude_m * np.sin(self.phase(t))
 
@@ -64,7 +66,7 @@ class CsvSignal(_Frozen):
     scale: float = Field(1.0, description="multiplies the displacement (e.g. 1e-3 for mm files)")
     duration_s: Optional[float] = Field(None, gt=0)
 
-    def generate(self, fs: float, base_dir: Path = Path(".")) -> np.ndarray:
+    def generate(self, fs: float, base_dir: Path = Path("."), plant=None) -> np.ndarray:
         t, x = read_displacement_csv(resolve(self.path, base_dir))
         t = t - t[0]
         T = t[-1] if self.duration_s is None else min(self.duration_s, t[-1])
@@ -73,7 +75,42 @@ class CsvSignal(_Frozen):
         return self.scale * np.interp(grid, t, x)
 
 
-SignalSpec = Annotated[Union[SineSignal, ChirpSignal, CsvSignal], Field(discriminator="type")]
+class ReferenceResponseSignal(_Frozen):
+    """Dis.1-3 (model-spec Defaults): a floor displacement of the reference structure (the frame
+    with the damper model of the study's plant, no actuator) under a record scaled to a PGA."""
+
+    type: Literal["reference_response"]
+    record: RecordSpec
+    pga_g: float = Field(0.4, gt=0, description="target PGA [g]")
+    structure: StructureSpec = StructureSpec(preset="paper_3story")
+    integrator: Literal["cdm", "zoh"] = "cdm"
+    floor: int = Field(1, ge=1, description="which floor's displacement (1 = the damper's)")
+    pad_s: float = Field(0.0, ge=0, description="seconds of zero ground motion appended")
+    duration_s: Optional[float] = Field(None, gt=0)
+
+    @model_validator(mode="after")
+    def _floor_exists(self):
+        from .structures import build_structure
+
+        n = build_structure(self.structure).n
+        if self.floor > n:
+            raise ValueError(f"floor: the structure has {n} floors, found floor {self.floor}")
+        return self
+
+    def generate(self, fs: float, base_dir: Path = Path("."), plant=None) -> np.ndarray:
+        from .plant import PlantParams
+        from .structures import build_structure
+        from .vrths import prepare_ground_motion, simulate_reference
+
+        ag, gm = prepare_ground_motion(self.record, base_dir, fs, None, pga_g=self.pga_g, pad_s=self.pad_s,
+                                       duration_s=self.duration_s)
+        ref = simulate_reference(build_structure(self.structure), ag, fs, plant or PlantParams(), self.integrator)
+        if ref.status != "ok":
+            raise RuntimeError(f"the reference structure {ref.status} at t = {ref.fail_time_s:.3f} s ({ref.reason})")
+        return np.ascontiguousarray(ref.floors[:, self.floor - 1])
+
+
+SignalSpec = Annotated[Union[SineSignal, ChirpSignal, CsvSignal, ReferenceResponseSignal], Field(discriminator="type")]
 
 
 def resolve(path: str, base_dir: Path) -> Path:

@@ -44,7 +44,7 @@ def test_quickstart_runs_and_orders_controllers(tmp_path):
     res = invoke("run", QUICKSTART, "--out", tmp_path, "--quiet")
     assert res.exit_code == 0, res.output
     df = pd.read_parquet(tmp_path / "quickstart" / "indicators.parquet")
-    assert len(df) == 8 and (df["status"] == "ok").all()
+    assert len(df) == 12 and (df["status"] == "ok").all()  # 2 signals + 1 vRTHS record, x 4 controllers
     for col in ["run_id", "study", "signal", "controller", "status", "j1_delay_ms", "j2_nrms_pct",
                 "j3_peak_pct", "wall_s"]:
         assert col in df.columns

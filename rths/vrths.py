@@ -1,0 +1,223 @@
+"""Virtual RTHS (paper Sec. 3.3.2, model-spec 4.3-4.4): a shear frame (the numerical
+substructure, NS) with the physical substructure (the MR damper in the plant) between the
+ground and floor 1, compared with a reference structure in which the damper model is driven
+directly by the frame's floor 1 (no actuator, no delay).
+
+NS and reference use the same integrator, step and ground-motion discretisation:
+
+* ``cdm`` (default): central difference at f_s, the paper's Sec. 4.1;
+* ``zoh``: the exact ZOH discretisation of the state space at f_s (a_g and f held over a step).
+"""
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from time import perf_counter
+from typing import Literal, Optional
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+from scipy import signal as sps
+
+from .controllers import ControllerSpec, NoneController, build_controller, n_params
+from .ground_motions import RecordSpec, load_record, resample, scale_by, scale_to_pga
+from .kernels import frame as KF
+from .kernels import tracking as TK
+from .plant import PlantParams, plant_consts
+from .simulate import PLANT_MODES, STATUS_REASONS, STATUS_WORDS, TrackingResult
+from .structures import ShearFrame, StructureSpec, build_structure, state_space
+
+INTEGRATORS = ("cdm", "zoh")
+
+
+@dataclass
+class FrameRecursion:
+    """y_{k+1} = Phi y_k + Psi y_{k-1} + ga a_g,k + gf f_k, and where to read the floors."""
+
+    Phi: np.ndarray
+    Psi: np.ndarray
+    ga: np.ndarray
+    gf: np.ndarray
+    y0: np.ndarray
+    y_prev0: np.ndarray
+    vel_index: int  # index of floor 1's velocity in y, -1 when y holds displacements only
+    n_floors: int
+
+
+def frame_recursion(frame: ShearFrame, fs: float, integrator: str = "cdm", ag0: float = 0.0) -> FrameRecursion:
+    """The discrete NS / reference step at ``fs`` for a frame starting at rest.
+
+    ``ag0`` is the ground acceleration at t = 0: the central-difference start needs
+    x_{-1} = x_0 - dt v_0 + dt^2/2 a_0 with a_0 = -iota a_g(0) (at rest, no damper force).
+    """
+    n = frame.n
+    dt = 1.0 / fs
+    M, C, K = frame.M, frame.C, frame.K
+    e1 = np.zeros(n)
+    e1[0] = 1.0
+    if integrator == "cdm":
+        Kh = M / dt**2 + C / (2 * dt)
+        Phi = np.linalg.solve(Kh, 2 * M / dt**2 - K)
+        Psi = -np.linalg.solve(Kh, M / dt**2 - C / (2 * dt))
+        ga = -np.linalg.solve(Kh, M @ frame.influence)
+        gf = -np.linalg.solve(Kh, e1)
+        y0 = np.zeros(n)
+        y_prev0 = 0.5 * dt**2 * (-frame.influence * ag0)
+        vel = -1
+    elif integrator == "zoh":
+        ss = state_space(frame)
+        Ad, Bd, _, _, _ = sps.cont2discrete((ss.A, ss.B, ss.C, ss.D), dt, method="zoh")
+        Phi, Psi = Ad, np.zeros_like(Ad)
+        ga, gf = Bd[:, 0].copy(), Bd[:, 1].copy()
+        y0, y_prev0 = np.zeros(2 * n), np.zeros(2 * n)
+        vel = n
+    else:
+        raise ValueError(f"integrator: expected one of {INTEGRATORS}, found {integrator!r}")
+    c = np.ascontiguousarray
+    return FrameRecursion(c(Phi), c(Psi), c(ga), c(gf), c(y0), c(y_prev0), vel, n)
+
+
+def _frame_arrays(rec: FrameRecursion, ag, N):
+    m = len(rec.y0)
+    return TK.FrameArrays(Phi=rec.Phi, Psi=rec.Psi, ga=rec.ga, gf=rec.gf, y=rec.y0.copy(), y_prev=rec.y_prev0.copy(),
+                          y_next=np.zeros(m), ag=np.ascontiguousarray(ag, dtype=np.float64),
+                          floors=np.full((N, rec.n_floors), np.nan))
+
+
+@dataclass
+class ReferenceResult:
+    floors: np.ndarray  # (N, n) floor displacements [m]
+    force: np.ndarray  # (N,) damper force [N]
+    status: str = "ok"
+    reason: str = ""
+    fail_time_s: float = float("nan")
+
+
+def simulate_reference(frame: ShearFrame, ag, fs: float, plant: PlantParams = PlantParams(),
+                       integrator: str = "cdm", substeps: int = 2, bound: float = 1.0) -> ReferenceResult:
+    """The reference structure under ``ag`` [m/s^2 at t_k]: the damper model of ``plant``
+    (with its current, or none when the damper is disabled) driven by floor 1."""
+    ag = np.ascontiguousarray(ag, dtype=np.float64)
+    N = len(ag)
+    rec = frame_recursion(frame, fs, integrator, float(ag[0]))
+    y, y_prev = rec.y0.copy(), rec.y_prev0.copy()
+    floors = np.full((N, rec.n_floors), np.nan)
+    force = np.full(N, np.nan)
+    status, k = KF.run_reference(ag, float(fs), int(substeps), plant_consts(plant), rec.vel_index, float(bound),
+                                 rec.Phi, rec.Psi, rec.ga, rec.gf, y, y_prev, np.zeros_like(y), floors, force)
+    fail = float("nan") if status == KF.STATUS_OK else k / fs
+    return ReferenceResult(floors[:k], force[:k], STATUS_WORDS[status], STATUS_REASONS[status], fail)
+
+
+@dataclass
+class VrthsResult(TrackingResult):
+    """A tracking result whose desired displacement came from the NS, plus the floors."""
+
+    ns_floors: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    ref_floors: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    ref_force: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+def simulate_vrths(frame: ShearFrame, ag, fs: float, controller: ControllerSpec = NoneController(type="none"),
+                   plant: PlantParams = PlantParams(), substeps: int = 2, integrator: str = "cdm",
+                   bound: float = 1.0, reference: Optional[ReferenceResult] = None) -> VrthsResult:
+    """Virtual RTHS of ``frame`` under the ground acceleration ``ag`` (sampled at ``fs``).
+
+    The NS floor-1 displacement is the desired displacement of the tracking loop, and the NS
+    is driven by the ground motion and the damper force measured in the plant. The reference
+    structure (computed here unless given) shares the integrator and ground motion.
+    """
+    ag = np.ascontiguousarray(ag, dtype=np.float64)
+    if ag.ndim != 1 or len(ag) < 2 or not np.all(np.isfinite(ag)):
+        raise ValueError("ag: expected a 1-D finite array of at least 2 samples")
+    N = len(ag)
+    if reference is None:
+        reference = simulate_reference(frame, ag, fs, plant, integrator, substeps, bound)
+    rec = frame_recursion(frame, fs, integrator, float(ag[0]))
+    fr = _frame_arrays(rec, ag, N)
+    c, a = build_controller(controller, fs, N)
+    d = np.zeros(N)
+    dm = np.full(N, np.nan)
+    force = np.full(N, np.nan)
+    t0 = perf_counter()
+    status, k = TK.run_tracking(d, float(fs), int(substeps), plant_consts(plant), PLANT_MODES[plant.model],
+                                float(plant.stroke_limit), c, a, np.zeros(6), dm, force, 1, float(bound), fr)
+    kernel_s = perf_counter() - t0
+    q = n_params(controller)
+    return VrthsResult(
+        fs=fs, d=d[:k], dc=a.dc[:k], dm=dm[:k], force=force[:k], dff=a.dff[:k], da=a.da[:k], dfb=a.dfb[:k],
+        xhat=a.xhat_hist[:k, :q], status=STATUS_WORDS[status], reason=STATUS_REASONS[status],
+        fail_time_s=float("nan") if status == TK.STATUS_OK else k / fs, kernel_s=kernel_s,
+        ns_floors=fr.floors[:k], ref_floors=reference.floors, ref_force=reference.force,
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# config side
+
+
+class ScalingSpec(BaseModel):
+    """``{pga_g: [...]}`` (scale each record to these PGAs) or ``{factor: [...]}``."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    pga_g: Optional[list[float]] = Field(None, min_length=1, description="target PGAs [g]")
+    factor: Optional[list[float]] = Field(None, min_length=1, description="scale factors [-]")
+
+    def model_post_init(self, _):
+        if (self.pga_g is None) == (self.factor is None):
+            raise ValueError("expected exactly one of pga_g or factor")
+        for v in self.pga_g or self.factor:
+            if not v > 0:
+                raise ValueError(f"expected positive values, found {v}")
+
+    @property
+    def mode(self):
+        return "pga_g" if self.pga_g is not None else "factor"
+
+    @property
+    def values(self):
+        return self.pga_g if self.pga_g is not None else self.factor
+
+
+def prepare_ground_motion(spec, base_dir, fs, name, pga_g=None, factor=None, pad_s=0.0, duration_s=None):
+    """Load, scale (to a PGA in g or by a factor) and resample a record onto the f_s grid."""
+    gm = load_record(spec, base_dir, name=name)
+    gm = scale_to_pga(gm, pga_g) if pga_g is not None else scale_by(gm, factor if factor is not None else 1.0)
+    return resample(gm, fs, duration_s=duration_s, pad_s=pad_s), gm
+
+
+def global_indicator_names(n_floors):
+    """Column names of :func:`global_indicators` for a frame of ``n_floors``."""
+    names = []
+    for l in range(1, n_floors + 1):
+        jn, jp = (3 + l, 6 + l) if l <= 3 else (2 * l + 2, 2 * l + 3)
+        names += [f"j{jn}_nrms_floor{l}_pct", f"j{jp}_peak_floor{l}_pct"]
+    return names
+
+
+def global_indicators(ref_floors, ns_floors, fs, settings):
+    """J4.. of paper eq. 22: per floor l, RMS (J_{l+3}) and peak (J_{l+6}) error of NS vs reference.
+
+    Columns ``j{3+l}_nrms_floor{l}_pct`` and ``j{6+l}_peak_floor{l}_pct`` for floors 1-3 (the
+    paper's numbering); a fourth floor and above get ``j{2l+2}_nrms_floor{l}_pct`` and
+    ``j{2l+3}_peak_floor{l}_pct``. Profile ``silva2020`` uses mean-removed standard deviations
+    for the RMS ones.
+    """
+    from .indicators import window_slice
+
+    sl = window_slice(len(ref_floors), fs, settings.window)
+    R, Nn = ref_floors[sl], ns_floors[sl]
+    out = {}
+    for l in range(1, R.shape[1] + 1):
+        r, e = R[:, l - 1], R[:, l - 1] - Nn[:, l - 1]
+        if settings.profile == "seed":
+            den = np.sqrt(np.sum(r * r))
+            nrms = 100 * np.sqrt(np.sum(e * e)) / den if den > 0 else np.nan
+        else:
+            den = np.std(r)
+            nrms = 100 * np.std(e) / den if den > 0 else np.nan
+        peak_den = np.max(np.abs(r))
+        peak = 100 * np.max(np.abs(e)) / peak_den if peak_den > 0 else np.nan
+        name_nrms, name_peak = global_indicator_names(l)[-2:]
+        out[name_nrms] = float(nrms)
+        out[name_peak] = float(peak)
+    return out
