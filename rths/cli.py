@@ -153,11 +153,24 @@ def validate(config: ConfigArg, set_: SetOpt = None):
                       f"{ident.signal.f1_hz:g} Hz chirp, {ident.signal.duration_s:g} s, {ident.input} input, "
                       f"orders {ident.orders}", markup=False, highlight=False)
         return
+    cases = []
+    if c.signals:
+        cases.append(f"{len(c.signals)} signals")
+    if c.vrths is not None:
+        cases.append(f"{len(c.vrths.records)} records x {len(c.vrths.scaling.values)} scalings")
     console.print(f"{config}: study {c.study!r} is valid: {len(study.runs)} runs "
-                  f"({len(c.signals)} signals x {len(c.controllers)} controllers"
+                  f"(({' + '.join(cases)}) x {len(c.controllers)} controllers"
                   + (f" x sweep {' x '.join(f'{k}[{len(v)}]' for k, v in c.sweep.items())}" if c.sweep else "")
                   + f"), f_s = {c.sample_rate_hz:g} Hz, {c.substeps} RK4 sub-steps per tick",
                   markup=False, highlight=False)
+    if c.vrths is not None:
+        from .structures import build_structure
+
+        frame = build_structure(c.vrths.structure)
+        freqs = " / ".join(f"{f:.3f}" for f in frame.natural_frequencies_hz())
+        ratios = " / ".join(f"{100 * z:.2f}" for z in frame.damping_ratios())
+        console.print(f"vRTHS structure {frame.name!r}: {frame.n} floors, natural frequencies {freqs} Hz, "
+                      f"damping {ratios} %, integrator {c.vrths.integrator}", markup=False, highlight=False)
 
 
 @app.command()

@@ -198,8 +198,12 @@ def kf_update_naive(xhat, P, h, z, R):
 # ----------------------------------------------------------------------------------------------
 
 
-def naive_tracking(d, fs, n_sub, plant_params, controller_spec):
+def naive_tracking(d, fs, n_sub, plant_params, controller_spec, ns=None, ag=None):
     """Track ``d`` through the plant with the controller of ``controller_spec`` (plain Python).
+
+    With ``ns`` (a :class:`NaiveFrame`) and ``ag`` this is virtual RTHS: ``d`` (written) is
+    the NS floor-1 displacement at t_k, and the NS is advanced after the plant with ``ag[k]``
+    and the force measured at t_k; the returned dict gains ``floors``.
 
     Returns a dict of arrays truncated at a divergence (non-finite value, or |x| beyond the
     stroke limit): ``dm, dc, dff, r, da, dfb, force, xhat`` (N, q) and ``n`` (ticks done),
@@ -239,6 +243,7 @@ def naive_tracking(d, fs, n_sub, plant_params, controller_spec):
     s = [0.0] * 6
     status = "ok"
     n_done = N
+    floors = []
     for k in range(N):
         # 1. read the sensor: d^m_k = x(t_k)
         y = s[3]
@@ -247,6 +252,9 @@ def naive_tracking(d, fs, n_sub, plant_params, controller_spec):
         if not (math.isfinite(y) and math.isfinite(force[k])) or abs(y) > pl.stroke_limit:
             status, n_done = "diverged", k
             break
+        if ns is not None:
+            floors.append(ns.displacements())
+            d[k] = floors[-1][0]
         # 2.-3. desired d_k -> command d^c_k
         if kind == "none":
             u = d[k]
@@ -276,12 +284,94 @@ def naive_tracking(d, fs, n_sub, plant_params, controller_spec):
             xhat_hist[k] = xhat
         # 4. hold d^c_k over [t_k, t_k+1) while the plant is integrated
         s = rk4_tick(s, u, n_sub, dt, pl)
+        if ns is not None:
+            ns.advance(ag[k], force[k])
 
     n = n_done
-    return {
+    out = {
         "dm": dm[:n], "dc": dc[:n], "dff": dff[:n], "r": r[:n], "da": da[:n], "dfb": dfb[:n],
         "force": force[:n], "xhat": xhat_hist[:n], "n": n, "status": status,
     }
+    if ns is not None:
+        out["floors"] = np.array(floors)
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
+# shear frame and reference structure (spec 4.3-4.4)
+# ----------------------------------------------------------------------------------------------
+
+
+class NaiveFrame:
+    """M x'' + C x' + K x = -M iota a_g - e_1 f, stepped at ``fs`` from rest.
+
+    ``cdm``: (M/dt^2 + C/(2dt)) x_{k+1} = F_k - (K - 2M/dt^2) x_k - (M/dt^2 - C/(2dt)) x_{k-1},
+    with x_{-1} = dt^2/2 * (-iota a_g(0)); solved every step.
+    ``zoh``: z_{k+1} = e^{A dt} z_k + int_0^dt e^{A s} ds B u_k (the augmented-matrix exponential).
+    """
+
+    def __init__(self, M, C, K, fs, integrator, ag0):
+        self.M, self.C, self.K = (np.array(X, float) for X in (M, C, K))
+        self.n = len(self.M)
+        self.dt = 1.0 / fs
+        self.integrator = integrator
+        self.x = np.zeros(self.n)
+        self.v = np.zeros(self.n)
+        self.x_prev = 0.5 * self.dt**2 * (-np.ones(self.n) * ag0) if integrator == "cdm" else np.zeros(self.n)
+        if integrator == "zoh":
+            n = self.n
+            Minv = np.linalg.inv(self.M)
+            A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ self.K, -Minv @ self.C]])
+            B = np.zeros((2 * n, 2))
+            B[n:, 0] = -1.0
+            B[n:, 1] = -Minv[:, 0]
+            aug = np.zeros((2 * n + 2, 2 * n + 2))
+            aug[: 2 * n, : 2 * n] = A * self.dt
+            aug[: 2 * n, 2 * n:] = B * self.dt
+            E = expm(aug)
+            self.Ad, self.Bd = E[: 2 * n, : 2 * n], E[: 2 * n, 2 * n:]
+
+    def displacements(self):
+        return self.x.copy()
+
+    def floor1_velocity(self):
+        return self.v[0] if self.integrator == "zoh" else (self.x[0] - self.x_prev[0]) / self.dt
+
+    def advance(self, a_g, f):
+        if self.integrator == "cdm":
+            dt = self.dt
+            F = -self.M @ np.ones(self.n) * a_g
+            F[0] -= f
+            lhs = self.M / dt**2 + self.C / (2 * dt)
+            rhs = F - (self.K - 2 * self.M / dt**2) @ self.x - (self.M / dt**2 - self.C / (2 * dt)) @ self.x_prev
+            self.x_prev, self.x = self.x, np.linalg.solve(lhs, rhs)
+        else:
+            z = np.concatenate([self.x, self.v])
+            z = self.Ad @ z + self.Bd @ np.array([a_g, f])
+            self.x_prev = self.x
+            self.x, self.v = z[: self.n], z[self.n:]
+
+
+def naive_reference(frame: NaiveFrame, ag, n_sub, pl):
+    """The reference structure: the damper model driven by floor 1 (its variable E_v integrated
+    with RK4 at the mean floor-1 velocity of each step). Returns (floors (N, n), force (N,))."""
+    E = 0.0
+    floors, force = [], []
+    for k in range(len(ag)):
+        x1, x1_prev = frame.x[0], frame.x_prev[0]
+        v_mean = (x1 - x1_prev) / frame.dt
+        h = frame.dt / n_sub
+        for _ in range(n_sub):
+            k1 = bouc_wen(v_mean, E, pl)
+            k2 = bouc_wen(v_mean, E + 0.5 * h * k1, pl)
+            k3 = bouc_wen(v_mean, E + 0.5 * h * k2, pl)
+            k4 = bouc_wen(v_mean, E + h * k3, pl)
+            E += h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        f = damper_force(frame.floor1_velocity(), E, pl)
+        floors.append(frame.displacements())
+        force.append(f)
+        frame.advance(ag[k], f)
+    return np.array(floors), np.array(force)
 
 
 # ----------------------------------------------------------------------------------------------
