@@ -16,7 +16,8 @@ from pydantic import BaseModel, ConfigDict, Field, StrictBool, ValidationError, 
 
 from .controllers import CONTROLLER_TYPES, ControllerSpec
 from .errors import ConfigError, InputFileError
-from .identification import IdentificationSettings, load_identified_nominal, load_identified_vector
+from .identification import (IdentificationSettings, load_identified_nominal, load_identified_scalar,
+                             load_identified_vector)
 from .ground_motions import FileRecordSpec, RecordSpec
 from .indicators import IndicatorSettings
 from .plant import PlantParams
@@ -299,29 +300,31 @@ def _check_signal_files(raw, lines, source, base_dir):
 
 
 IDENTIFIED_VECTORS = {"kf": "x0_kf", "ls": "x0_ls"}
+# controller keys that can name an identification result: key -> the keys allowed beside `from`
+IDENTIFIED_KEYS = {"nominal": {"order"}, "x0": {"estimator"}, "theta0": set(), "delay_ms": set()}
 
 
 def _resolve_identified(raw, lines, source, base_dir):
     """Replace ``{from: PATH, ...}`` references to identification results by their numbers.
 
     ``nominal: {from: PATH, order: N}`` becomes explicit coefficients (with ``source``);
-    ``x0: {from: PATH, estimator: kf | ls}`` becomes the identified vector. A reference that
-    cannot be read is an issue naming the config line and the file.
+    ``x0: {from: PATH, estimator: kf | ls}`` the identified additive-error vector;
+    ``theta0: {from: PATH}`` the KF-ADC taps; ``delay_ms: {from: PATH}`` the PE delay. A
+    reference that cannot be read is an issue naming the config line and the file.
     """
     issues = []
     ctrls = raw.get("controllers")
     for name, spec in (ctrls.items() if isinstance(ctrls, dict) else []):
         if not isinstance(spec, dict):
             continue
-        for key in ("nominal", "x0"):
+        for key, allowed in IDENTIFIED_KEYS.items():
             ref = spec.get(key)
             if not (isinstance(ref, dict) and "from" in ref):
                 continue
             path = ("controllers", name, key)
             where = f"{_where(source, _line_of(lines, path + ('from',)))}: controllers.{name}.{key}"
-            allowed = {"from", "order"} if key == "nominal" else {"from", "estimator"}
-            extra = set(ref) - allowed
-            if extra or not isinstance(ref["from"], str):
+            allowed = allowed | {"from"}
+            if set(ref) - allowed or not isinstance(ref["from"], str):
                 issues.append((where, f"expected {{{', '.join(sorted(allowed))}}}, found keys {sorted(ref)}"))
                 continue
             target = resolve(ref["from"], base_dir)
@@ -334,12 +337,16 @@ def _resolve_identified(raw, lines, source, base_dir):
                     num, den = load_identified_nominal(target, order)
                     spec[key] = {"numerator": num, "denominator": den,
                                  "source": f"{ref['from']} (order {order})"}
-                else:
+                elif key == "x0":
                     est = ref.get("estimator", "kf")
                     if est not in IDENTIFIED_VECTORS:
                         issues.append((f"{where}.estimator", f"expected kf or ls, found {est!r}"))
                         continue
                     spec[key] = load_identified_vector(target, IDENTIFIED_VECTORS[est])
+                elif key == "theta0":
+                    spec[key] = load_identified_vector(target, "kfadc_theta0")
+                else:
+                    spec[key] = load_identified_scalar(target, "pe_delay_ms")
             except InputFileError as exc:
                 issues.append((f"{where}.from", str(exc)))
     return issues

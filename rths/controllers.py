@@ -62,22 +62,77 @@ class ProposedController(AemAcController):
     )
 
 
+class PeController(_Frozen):
+    """Polynomial extrapolation (eq. 28, model-spec 3.5): d^c_k = sum_i w_i d_{k-i}, the Lagrange
+    extrapolation of d_k .. d_{k-order} to ``delay_ms`` ahead."""
+
+    type: Literal["pe"]
+    order: int = Field(3, ge=1, le=4, description="polynomial order (3 is eq. 28)")
+    delay_ms: float = Field(gt=0, description="delay tau to compensate [ms]; {from: PATH} takes pe_delay_ms")
+
+
+class KfAdcController(_Frozen):
+    """KF-ADC (eq. 29, model-spec 3.6): d^c_k = theta' [d_k .. d_{k-(q-1)L}], theta by Kalman filter."""
+
+    type: Literal["kf_adc"]
+    q: int = Field(4, ge=2, le=8, description="number of taps")
+    spacing: int = Field(1, ge=1, description="tap spacing L [ticks]")
+    theta0: list[float] = Field(description="initial taps (length q); {from: PATH} takes kfadc_theta0")
+    P0: Union[Literal["theta0_squared"], float, list[float]] = Field(
+        "theta0_squared", description="initial covariance: diag(theta0^2) (the paper's), scalar * I, or a diagonal"
+    )
+    R: float = Field(1e-4, gt=0, description="measurement-noise variance [m^2]")
+
+    @model_validator(mode="after")
+    def _lengths(self):
+        if len(self.theta0) != self.q:
+            raise ValueError(f"theta0: expected {self.q} values (q), found {len(self.theta0)}")
+        if isinstance(self.P0, list) and len(self.P0) != self.q:
+            raise ValueError(f"P0: expected {self.q} diagonal values (q), found {len(self.P0)}")
+        if isinstance(self.P0, float) and self.P0 <= 0:
+            raise ValueError(f"P0: expected a positive value, found {self.P0}")
+        if self.P0 == "theta0_squared" and any(t == 0 for t in self.theta0):
+            raise ValueError("P0: diag(theta0^2) is singular when a tap of theta0 is 0; give P0")
+        return self
+
+
 ControllerSpec = Annotated[
-    Union[NoneController, ImController, AemAcController, ProposedController], Field(discriminator="type")
+    Union[NoneController, ImController, AemAcController, ProposedController, PeController, KfAdcController],
+    Field(discriminator="type"),
 ]
 
-CODES = {"none": K.CTRL_NONE, "im": K.CTRL_IM, "aem_ac": K.CTRL_AEM_AC, "proposed": K.CTRL_PROPOSED}
+CODES = {"none": K.CTRL_NONE, "im": K.CTRL_IM, "aem_ac": K.CTRL_AEM_AC, "proposed": K.CTRL_PROPOSED,
+         "pe": K.CTRL_PE, "kf_adc": K.CTRL_KFADC}
 CONTROLLER_TYPES = tuple(CODES)
 
 
 def n_params(spec) -> int:
     """Length of the estimated-parameter vector (0 when nothing is estimated)."""
-    return spec.q if isinstance(spec, AemAcController) else 0
+    return spec.q if isinstance(spec, (AemAcController, KfAdcController)) else 0
+
+
+def lagrange_extrapolation_weights(order: int, eta: float):
+    """w_i, i = 0..order, with p(eta) = sum_i w_i p(-i) for every polynomial p of degree <= order.
+
+    The Lagrange basis on the nodes 0, -1, ..., -order evaluated at eta (eq. 28 for order 3).
+    """
+    nodes = [-i for i in range(order + 1)]
+    w = np.ones(order + 1)
+    for i, xi in enumerate(nodes):
+        for j, xj in enumerate(nodes):
+            if j != i:
+                w[i] *= (eta - xj) / (xi - xj)
+    return w
 
 
 def build_controller(spec, fs: float, n_ticks: int):
     """Kernel arguments (CtrlConsts, CtrlArrays) for a validated controller spec."""
-    if isinstance(spec, ImController):
+    if isinstance(spec, PeController):
+        w = lagrange_extrapolation_weights(spec.order, spec.delay_ms * 1e-3 * fs)
+        An, Bn, Cn, L = np.zeros((1, 1)), np.zeros(1), np.zeros(1), 1
+    elif isinstance(spec, KfAdcController):
+        w, An, Bn, Cn, L = np.zeros(1), np.zeros((1, 1)), np.zeros(1), np.zeros(1), spec.spacing
+    elif isinstance(spec, ImController):
         num, den = spec.nominal.transfer_function()
         w = im_weights(inverse_coefficients(num, den), fs, spec.spacing)
         An, Bn, Cn = zoh_state_space(num, den, fs)
@@ -95,6 +150,15 @@ def build_controller(spec, fs: float, n_ticks: int):
         P = np.diag(np.asarray(spec.P0, float)) if isinstance(spec.P0, list) else spec.P0 * np.eye(q)
         R = spec.R
         regressor = K.REGRESSOR_CAUSAL if spec.regressor == "causal" else K.REGRESSOR_AHEAD
+    if isinstance(spec, KfAdcController):
+        xhat[:] = spec.theta0
+        if spec.P0 == "theta0_squared":
+            P = np.diag(np.asarray(spec.theta0, float) ** 2)
+        elif isinstance(spec.P0, list):
+            P = np.diag(np.asarray(spec.P0, float))
+        else:
+            P = spec.P0 * np.eye(q)
+        R = spec.R
     if isinstance(spec, ProposedController):
         kp, ki = spec.kp, spec.ki
         istep = 1.0 / fs if spec.integral == "dt" else 1.0

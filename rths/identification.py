@@ -485,3 +485,13 @@ def write_identification(folder, data, fits, frf, summary, provenance: dict):
     write(FRF_FILE, pa.table({"f_hz": f, "H_real": H.real, "H_imag": H.imag, "coherence": coh}))
     body = dict(summary, provenance=provenance)
     atomic_write_bytes(folder / SUMMARY_FILE, json.dumps(body, indent=2, allow_nan=True).encode())
+
+
+def load_identified_scalar(path, key):
+    """A number (``pe_delay_ms``, ``delay_2hz_ms``) from an identification summary."""
+    from .errors import InputFileError
+
+    value = load_identified_summary(path).get(key)
+    if not isinstance(value, (int, float)) or value != value:
+        raise InputFileError(_results_dir(path) / SUMMARY_FILE, f"{key}: expected a number, found {value!r}")
+    return float(value)

@@ -76,7 +76,8 @@ def tracking_indicators(d, dm, fs, settings: IndicatorSettings = IndicatorSettin
 
     Returns
     -------
-    dict with ``j1_delay_ms`` (lag of d^m behind d, ms), ``j2_nrms_pct``, ``j3_peak_pct``.
+    dict with ``j1_delay_ms`` (lag of d^m behind d, ms), ``j2_nrms_pct``, ``j3_peak_pct``,
+    and the absolute tracking error |d - d^m| as ``ate_max_mm`` and ``ate_mean_mm``.
     NaN where undefined (a zero desired signal).
     """
     d = np.asarray(d, float)
@@ -95,4 +96,6 @@ def tracking_indicators(d, dm, fs, settings: IndicatorSettings = IndicatorSettin
         j2 = 100.0 * np.std(e) / den if den > 0 else np.nan
     peak = np.max(np.abs(d))
     j3 = 100.0 * np.max(np.abs(e)) / peak if peak > 0 else np.nan
-    return {"j1_delay_ms": 1e3 * h / fs, "j2_nrms_pct": float(j2), "j3_peak_pct": float(j3)}
+    ae = np.abs(e)  # the absolute tracking error of the paper's Fig. 20
+    return {"j1_delay_ms": 1e3 * h / fs, "j2_nrms_pct": float(j2), "j3_peak_pct": float(j3),
+            "ate_max_mm": float(1e3 * ae.max()), "ate_mean_mm": float(1e3 * ae.mean())}

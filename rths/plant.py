@@ -89,9 +89,9 @@ def plant_consts(p: PlantParams) -> PlantConsts:
         A=a.A,
         m=a.m,
         c_p=a.c_p,
-        C_bw=dmp.C,
-        beta=dmp.beta,
-        gamma=dmp.gamma,
+        C_bw=on * dmp.C,  # no damper: E_v stays 0 too
+        beta=on * dmp.beta,
+        gamma=on * dmp.gamma,
         n_bw=dmp.n,
         zeta=on * dmp.zeta,
         lam=on * dmp.lam,

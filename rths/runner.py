@@ -36,7 +36,7 @@ from .signals import SignalSpec
 from .vrths import global_indicator_names, global_indicators
 from .simulate import simulate_tracking
 
-INDICATOR_COLUMNS = ["j1_delay_ms", "j2_nrms_pct", "j3_peak_pct"]
+INDICATOR_COLUMNS = ["j1_delay_ms", "j2_nrms_pct", "j3_peak_pct", "ate_max_mm", "ate_mean_mm"]
 _SIGNAL = TypeAdapter(SignalSpec)
 _CONTROLLER = TypeAdapter(ControllerSpec)
 _RECORD = TypeAdapter(RecordSpec)

@@ -224,14 +224,27 @@ def naive_tracking(d, fs, n_sub, plant_params, controller_spec, ns=None, ag=None
     da = np.zeros(N)
     dfb = np.zeros(N)
 
-    if kind != "none":
+    if kind == "pe":
+        eta = spec.delay_ms * 1e-3 * fs
+        # Lagrange basis on the nodes 0, -1, .., -order evaluated at eta
+        nodes = list(range(0, -spec.order - 1, -1))
+        pe_w = [math.prod((eta - xj) / (xi - xj) for xj in nodes if xj != xi) for xi in nodes]
+    elif kind == "kf_adc":
+        theta = np.array(spec.theta0, float)
+        if spec.P0 == "theta0_squared":
+            P_adc = np.diag(theta**2)
+        elif isinstance(spec.P0, list):
+            P_adc = np.diag(np.array(spec.P0, float))
+        else:
+            P_adc = spec.P0 * np.eye(spec.q)
+    elif kind != "none":
         num, den = spec.nominal.transfer_function()
         c = inverse_coeffs_naive(num, den)
         L = spec.spacing
         nominal = NaiveZohModel(num, den, fs)
-    q = spec.q if kind in ("aem_ac", "proposed") else 0
+    q = spec.q if kind in ("aem_ac", "proposed", "kf_adc") else 0
     xhat_hist = np.zeros((N, q))
-    if q:
+    if q and kind != "kf_adc":
         xhat = np.zeros(q) if spec.x0 is None else np.array(spec.x0, float)
         P = np.diag(np.array(spec.P0, float)) if isinstance(spec.P0, list) else spec.P0 * np.eye(q)
         S = 0.0
@@ -261,6 +274,15 @@ def naive_tracking(d, fs, n_sub, plant_params, controller_spec, ns=None, ag=None
         elif kind == "im":
             dff[k] = im_naive(d, k, c, L, fs)
             u = dff[k]
+        elif kind == "pe":
+            u = sum(w * (d[k - i] if k - i >= 0 else 0.0) for i, w in enumerate(pe_w))
+        elif kind == "kf_adc":
+            lag = spec.spacing
+            if k >= 1:  # theta from d^c_{k-1} ~ theta' [d^m_k, d^m_{k-L}, ...]
+                h = np.array([dm[k - j * lag] if k - j * lag >= 0 else 0.0 for j in range(q)])
+                theta, P_adc, _ = kf_update_naive(theta, P_adc, h, dc[k - 1], spec.R)
+            u = sum(theta[j] * (d[k - j * lag] if k - j * lag >= 0 else 0.0) for j in range(q))
+            xhat_hist[k] = theta
         else:
             de = y - nominal.output()
             if spec.regressor == "causal":

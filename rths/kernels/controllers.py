@@ -22,6 +22,8 @@ CTRL_NONE = 0
 CTRL_IM = 1
 CTRL_AEM_AC = 2
 CTRL_PROPOSED = 3
+CTRL_PE = 4  # polynomial extrapolation: like IM, a fixed FIR on d (weights from rths.controllers)
+CTRL_KFADC = 5  # KF-ADC: an FIR on d whose taps a Kalman filter estimates from d^c and d^m
 
 # regressor timing of the additive-error Kalman filter (model-spec 3.3)
 REGRESSOR_AHEAD = 0  # h_k = [dc_k .. dc_{k-q+1}], update after dc_k (the paper's eq. 19)

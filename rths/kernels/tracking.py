@@ -10,8 +10,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .controllers import (CTRL_IM, CTRL_NONE, CTRL_PROPOSED, REGRESSOR_AHEAD, REGRESSOR_CAUSAL,
-                          _fill_regressor, _nominal_advance, _nominal_output)
+from .controllers import (CTRL_IM, CTRL_KFADC, CTRL_NONE, CTRL_PE, CTRL_PROPOSED, REGRESSOR_AHEAD,
+                          REGRESSOR_CAUSAL, _fill_regressor, _nominal_advance, _nominal_output)
 from .frame import bouc_wen_advance, frame_step
 from .inverse_model import im_apply
 from .kalman import kf_update
@@ -98,12 +98,26 @@ def run_tracking(d, fs, n_sub, P, plant_mode, stroke_limit, c, a, s, dm, force, 
 
         # 2. controller (model-spec 3.3 "Per tick")
         dc = d[k]
-        if c.code != CTRL_NONE:
-            # feedforward: inverse nominal model of d (eqs. 18, 26)
+        if c.code == CTRL_KFADC:
+            # KF-ADC (eq. 29, model-spec 3.6): first the inverse-model taps theta from
+            # d^c_{k-1} ~ theta' [d^m_k, d^m_{k-L}, ...], then d^c_k = theta' [d_k, d_{k-L}, ...]
+            if k >= 1:
+                for j in range(c.q):
+                    i = k - j * c.L
+                    hreg[j] = dm[i] if i >= 0 else 0.0
+                kf_update(xhat, Pk, hreg, dc_hist[k - 1], c.R, Ph)
+            dc = 0.0
+            for j in range(min(c.q, k // c.L + 1)):
+                dc += xhat[j] * d[k - j * c.L]
+            dff_hist[k] = dc
+            for j in range(c.q):
+                xhat_hist[k, j] = xhat[j]
+        elif c.code != CTRL_NONE:
+            # feedforward: inverse nominal model of d (eqs. 18, 26), or PE's extrapolation (eq. 28)
             dff = im_apply(im_w, c.L, d, k)
             dff_hist[k] = dff
             dc = dff
-            if c.code != CTRL_IM:
+            if c.code != CTRL_IM and c.code != CTRL_PE:
                 # additive error d^e = d^m - G0 d^c (eq. 2), from the nominal simulator
                 de = x - _nominal_output(Cn, z)
                 if c.regressor == REGRESSOR_CAUSAL:
