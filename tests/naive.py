@@ -35,6 +35,8 @@ class NaivePlant:
         self.K_v, self.p_s, self.C_l, self.K_a, self.A = a.K_v, a.p_s, a.C_l, a.K_a, a.A
         self.m, self.c_p = a.m, a.c_p
         self.C, self.beta, self.gamma, self.n = dm.C, dm.beta, dm.gamma, dm.n
+        if not dm.enabled:  # no damper: no force and no Bouc-Wen dynamics
+            self.C = self.beta = self.gamma = 0.0
         if dm.enabled:
             # spec 2.1: zeta(i) = zeta_a + zeta_b (i - 1.2 i_max)^2, lambda(i) = lambda_a + lambda_b i
             self.zeta = dm.zeta_a + dm.zeta_b * (dm.i - 1.2 * dm.i_max) ** 2

@@ -154,7 +154,7 @@ def test_silva2020_j2_uses_std_seed_uses_rms():
 def test_perfect_tracking_is_zero():
     d = burst()
     j = tracking_indicators(d, d.copy(), FS)
-    assert j == {"j1_delay_ms": 0.0, "j2_nrms_pct": 0.0, "j3_peak_pct": 0.0}
+    assert j == {"j1_delay_ms": 0.0, "j2_nrms_pct": 0.0, "j3_peak_pct": 0.0, "ate_max_mm": 0.0, "ate_mean_mm": 0.0}
 
 
 @pytest.mark.parametrize("settings", [SEED, SILVA], ids=["seed", "silva2020"])
@@ -180,7 +180,10 @@ def test_window_excludes_a_transient():
     whole = tracking_indicators(d, dm, FS)
     assert whole["j3_peak_pct"] == pytest.approx(100 * 0.02 / np.max(np.abs(d)), rel=1e-3)
     after = tracking_indicators(d, dm, FS, IndicatorSettings(window=Window(start_s=0.5)))
-    assert after == {"j1_delay_ms": 0.0, "j2_nrms_pct": 0.0, "j3_peak_pct": 0.0}
+    assert after == {"j1_delay_ms": 0.0, "j2_nrms_pct": 0.0, "j3_peak_pct": 0.0, "ate_max_mm": 0.0, "ate_mean_mm": 0.0}
+    # the absolute tracking error |d - d^m| [mm]: 20 mm peak, 20 of 2048 samples off
+    assert whole["ate_max_mm"] == pytest.approx(20.0)
+    assert whole["ate_mean_mm"] == pytest.approx(20.0 * 20 / 2048)
     # a window [0.05, 0.5) s is exactly samples round(0.05 fs) .. round(0.5 fs) - 1
     w = IndicatorSettings(window=Window(start_s=0.05, end_s=0.5))
     i0, i1 = round(0.05 * FS), round(0.5 * FS)
