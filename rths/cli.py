@@ -89,7 +89,7 @@ def run(
             df = run_study(study, out, jobs, progress)
     failed = df[df["status"] != "ok"]
     if not quiet:
-        _summary(df, list(study.config.sweep), out_console)
+        _summary(df, study.config.axes, out_console)
         out_console.print(f"{len(df)} runs, {len(failed)} not ok -> {out / study.name / 'indicators.parquet'}",
                           markup=False, highlight=False)
     for _, r in failed.iterrows():
@@ -144,6 +144,8 @@ def identify(
 @app.command()
 def validate(config: ConfigArg, set_: SetOpt = None):
     """Check a config and list the runs it expands to; runs nothing."""
+    from .sweep import sweep_groups
+
     study = _load(config, set_)
     c = study.config
     console = Console()
@@ -160,7 +162,8 @@ def validate(config: ConfigArg, set_: SetOpt = None):
         cases.append(f"{len(c.vrths.records)} records x {len(c.vrths.scaling.values)} scalings")
     console.print(f"{config}: study {c.study!r} is valid: {len(study.runs)} runs "
                   f"(({' + '.join(cases)}) x {len(c.controllers)} controllers"
-                  + (f" x sweep {' x '.join(f'{k}[{len(v)}]' for k, v in c.sweep.items())}" if c.sweep else "")
+                  + (f" x sweep {' x '.join('(' + ', '.join(keys) + f')[{len(rows)}]' for keys, rows in sweep_groups(c.sweep))}"
+                     if c.sweep else "")
                   + f"), f_s = {c.sample_rate_hz:g} Hz, {c.substeps} RK4 sub-steps per tick",
                   markup=False, highlight=False)
     if c.vrths is not None:

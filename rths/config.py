@@ -21,6 +21,7 @@ from .identification import (IdentificationSettings, load_identified_nominal, lo
 from .ground_motions import FileRecordSpec, RecordSpec
 from .indicators import IndicatorSettings
 from .plant import PlantParams
+from .sweep import SweepError, sweep_groups, sweep_keys, sweep_points
 from .signals import CsvSignal, ReferenceResponseSignal, SignalSpec, read_displacement_csv, resolve
 from .structures import StructureSpec
 from .vrths import ScalingSpec
@@ -41,7 +42,7 @@ class _RunStudy(BaseModel):
     plant: PlantParams = PlantParams()
     indicators: IndicatorSettings = IndicatorSettings()
     controllers: dict[str, ControllerSpec] = Field(min_length=1)
-    sweep: dict[str, list[Any]] = Field(default_factory=dict, description="dotted key -> values")
+    sweep: dict[str, Any] = Field(default_factory=dict, description="dotted key -> values (rths.sweep)")
     save_histories: StrictBool = False
 
     @field_validator("controllers")
@@ -53,10 +54,16 @@ class _RunStudy(BaseModel):
     @field_validator("sweep")
     @classmethod
     def _sweep_values(cls, v):
-        for key, values in v.items():
-            if not values:
-                raise ValueError(f"{key}: expected a non-empty list of values")
+        try:
+            sweep_groups(v)
+        except SweepError as exc:
+            raise ValueError(f"{exc.key}: {exc}") from None
         return v
+
+    @property
+    def axes(self):
+        """The sweep's dotted keys: one results column each."""
+        return sweep_keys(self.sweep)
 
 
 def _check_names(mapping):
@@ -124,6 +131,10 @@ class IdentifyConfig(BaseModel):
     @property
     def sweep(self):
         return {}
+
+    @property
+    def axes(self):
+        return []
 
 
 KINDS = {"tracking": StudyConfig, "identify": IdentifyConfig}
@@ -236,9 +247,15 @@ def set_dotted(data: dict, dotted: str, value):
 
 def _check_sweep_targets(raw, lines, source):
     issues = []
-    for key in (raw.get("sweep") or {}) if isinstance(raw.get("sweep"), dict) else {}:
+    sweep = raw.get("sweep") if isinstance(raw.get("sweep"), dict) else {}
+    keyed = [(k, ("sweep", k)) for k in sweep if k != "zip"]
+    zips = sweep.get("zip")
+    for i, z in enumerate(zips if isinstance(zips, list) else [zips] if zips is not None else []):
+        path = ("sweep", "zip", i) if isinstance(zips, list) else ("sweep", "zip")
+        keyed += [(k, path + (k,)) for k in (z if isinstance(z, dict) else {})]
+    for key, path in keyed:
         parts = str(key).split(".")
-        where = f"{_where(source, _line_of(lines, ('sweep', key)))}: sweep.{key}"
+        where = f"{_where(source, _line_of(lines, path))}: sweep.{key}"
         if parts[0] == "sweep" or parts[0] == "study":
             issues.append((where, f"cannot sweep {parts[0]!r}"))
         elif parts[0] in ("signals", "controllers") or parts[:2] == ["vrths", "records"]:
@@ -465,13 +482,13 @@ def _cases(cfg, base_dir: Path, digests: dict):
 
 def expand_runs(config: StudyConfig, raw: dict, lines: dict, source: str, base_dir: Path):
     """Every (sweep point, signal, controller) as a run dict; duplicates (same run_id) once."""
-    axes = list(config.sweep)
-    grids = [config.sweep[k] for k in axes]
+    axes = config.axes
     runs, seen, issues, digests = [], set(), [], {}
-    for point in itertools.product(*grids) if axes else [()]:
+    for pairs in sweep_points(config.sweep):
+        point = [v for _, v in pairs]
         if axes:
             raw_c = copy.deepcopy(raw)
-            for key, value in zip(axes, point):
+            for key, value in pairs:
                 set_dotted(raw_c, key, value)
             _fill_controller_types(raw_c)
             ref_issues = _resolve_identified(raw_c, lines, source, base_dir)

@@ -176,7 +176,7 @@ def results_table(study, rows: list[dict]) -> pa.Table:
     floats = set(INDICATOR_COLUMNS) | set(extra) | {"pga_g"}
     case = ["record", "pga_g"] if getattr(study.config, "vrths", None) is not None else []
     base = ["run_id", "study", "signal", *case, "controller", "status", *INDICATOR_COLUMNS, *extra]
-    axes = list(study.config.sweep)
+    axes = study.config.axes
     tail = ["fail_time_s", "message", "wall_s", "kernel_s"]
     cols = {}
     for c in base:

@@ -17,6 +17,15 @@ Measured in one run:
 * the pure-Python twin: the same kernel code with ``NUMBA_DISABLE_JIT=1`` (child process)
   on the first second of the chirp.
 
+Second case, vRTHS: the same kernel with ``ns_active=1``, called exactly as
+``rths.vrths.simulate_vrths`` calls it: the paper's 3-story frame (``paper_3story``) as the
+numerical substructure, central difference at 1024 Hz, El Centro
+(``../shared/ground-motions/el_centro.csv`` from the project root) scaled to 0.4 g (41.18 s,
+42169 ticks), the same ``proposed`` controller and sub-steps, NS bound 1.0 m. Best-of-N
+kernel time, interleaved round by round with the vRTHS loop of ``scripts/closed_loop.c``
+(same step order; both builds), whose d^m and NS floor-1 history must equal the kernel's to
+1e-9 m.
+
 usage: python scripts/bench.py [--repeats N] [--quick] [--json PATH]
 """
 
@@ -45,7 +54,13 @@ CFLAGS_NOSLP = [*CFLAGS, "-fno-tree-slp-vectorize"]
 FS = 1024.0
 N_SUB = int(os.environ.get("RTHS_BENCH_NSUB", "2"))  # the converged default (README); RTHS_BENCH_NSUB overrides
 DURATION_S = 60.0
-TOL_M = 1e-9  # C vs numba, max |dm difference|
+TOL_M = 1e-9  # C vs numba, max |dm difference| (and, vRTHS, max |NS floor-1 difference|)
+
+# the vRTHS case
+EL_CENTRO = Path(__file__).resolve().parents[2] / "shared" / "ground-motions" / "el_centro.csv"
+VR_PGA_G = 0.4
+VR_INTEGRATOR = "cdm"
+VR_BOUND_M = 1.0
 
 
 def make_case(n_ticks=None):
@@ -77,6 +92,43 @@ def run_kernel(d, spec, plant, P):
     status, k_stop = run_tracking(d, FS, N_SUB, P, PLANT_SERVO, float(plant.stroke_limit), c, a, s, dm, force,
                                   0, 0.0, no_frame())
     return time.perf_counter() - t0, int(status), int(k_stop), dm
+
+
+def make_vrths_case():
+    """Ground acceleration, frame recursion, controller spec and plant of the vRTHS case."""
+    from rths.ground_motions import FileRecordSpec
+    from rths.structures import paper_3story
+    from rths.vrths import frame_recursion, prepare_ground_motion
+
+    if not EL_CENTRO.is_file():
+        sys.exit(f"vRTHS case: ground-motion record not found: {EL_CENTRO}")
+    spec_gm = FileRecordSpec(type="file", path=EL_CENTRO.name)
+    ag, _ = prepare_ground_motion(spec_gm, EL_CENTRO.parent, FS, "el_centro", pga_g=VR_PGA_G)
+    ag = np.ascontiguousarray(ag, dtype=np.float64)
+    frame = paper_3story()
+    rec = frame_recursion(frame, FS, VR_INTEGRATOR, float(ag[0]))
+    _, spec, plant, P = make_case(n_ticks=2)  # the same controller spec and plant
+    return ag, frame, rec, spec, plant, P
+
+
+def run_vrths_kernel(ag, rec, spec, plant, P):
+    """One kernel call as rths.vrths.simulate_vrths makes it, on freshly built arrays;
+    returns (seconds, status, k_stop, dm, ns_floors)."""
+    from rths.controllers import build_controller
+    from rths.kernels.tracking import run_tracking
+    from rths.simulate import PLANT_MODES
+    from rths.vrths import _frame_arrays
+
+    N = len(ag)
+    fr = _frame_arrays(rec, ag, N)
+    c, a = build_controller(spec, FS, N)
+    d = np.zeros(N)
+    dm = np.full(N, np.nan)
+    force = np.full(N, np.nan)
+    t0 = time.perf_counter()
+    status, k_stop = run_tracking(d, float(FS), int(N_SUB), P, PLANT_MODES[plant.model], float(plant.stroke_limit),
+                                  c, a, np.zeros(6), dm, force, 1, float(VR_BOUND_M), fr)
+    return time.perf_counter() - t0, int(status), int(k_stop), dm, fr.floors
 
 
 # ---- child processes ---------------------------------------------------------------------
@@ -135,6 +187,14 @@ def c_params(spec, plant, P, n_ticks):
     return np.asarray(vals, dtype=np.float64)
 
 
+def c_frame_params(rec, bound):
+    """The optional frame section of closed_loop.c's parameter file (vRTHS; see its header)."""
+    m = len(rec.y0)
+    vals = [1.0, m, rec.n_floors, float(bound), *rec.Phi.ravel(), *rec.Psi.ravel(), *rec.ga, *rec.gf, *rec.y0,
+            *rec.y_prev0]
+    return np.asarray(vals, dtype=np.float64)
+
+
 def run_c(exe, tmp, repeats):
     """Run the C loop ``repeats`` times on the inputs in ``tmp``; returns (best s, status, k_stop, dm)."""
     cmd = [str(exe), str(tmp / "params.bin"), str(tmp / "d.bin"), repr(FS), str(N_SUB), str(repeats),
@@ -144,6 +204,26 @@ def run_c(exe, tmp, repeats):
         sys.exit(f"closed_loop failed:\n{out.stderr}")
     status, k_stop, best = out.stdout.split()
     return float(best), int(status), int(k_stop), np.fromfile(tmp / "dm.bin", dtype=np.float64)
+
+
+def run_c_vrths(exe, tmp, repeats, n_floors):
+    """The C vRTHS loop on ``tmp``/vr_params.bin and vr_ag.bin; returns (best s, status, k_stop, dm, floors)."""
+    cmd = [str(exe), str(tmp / "vr_params.bin"), str(tmp / "vr_ag.bin"), repr(FS), str(N_SUB), str(repeats),
+           str(tmp / "vr_dm.bin"), str(tmp / "vr_floors.bin")]
+    out = subprocess.run(cmd, capture_output=True, text=True)
+    if out.returncode != 0:
+        sys.exit(f"closed_loop (vRTHS) failed:\n{out.stderr}")
+    status, k_stop, best = out.stdout.split()
+    floors = np.fromfile(tmp / "vr_floors.bin", dtype=np.float64).reshape(-1, n_floors)
+    return float(best), int(status), int(k_stop), np.fromfile(tmp / "vr_dm.bin", dtype=np.float64), floors
+
+
+def max_abs_diff(a, b):
+    """max |a - b|; inf when the shapes differ or exactly one side is NaN somewhere."""
+    if a.shape != b.shape or not np.array_equal(np.isnan(a), np.isnan(b)):
+        return float("inf")
+    ok = ~np.isnan(a)
+    return float(np.max(np.abs(a[ok] - b[ok]))) if ok.any() else 0.0
 
 
 # ---- main ----------------------------------------------------------------------------------
@@ -215,6 +295,31 @@ def main():
     twin_diff = float(np.max(np.abs(twin_dm - dm_nb[:twin_ticks])))
     py_per_sim_s = twin["seconds"] / (twin_ticks / FS)
 
+    # 6. vRTHS: the same kernel with the NS active, interleaved with the C vRTHS loop likewise
+    ag, frame, rec, vr_spec, vr_plant, vr_P = make_vrths_case()
+    vr_ticks = len(ag)
+    nf = rec.n_floors
+    _, vr_status, vr_kstop, vr_dm_nb, vr_fl_nb = run_vrths_kernel(ag, rec, vr_spec, vr_plant, vr_P)  # warm-up
+    vr_n_sigs = len(run_tracking.signatures)  # 1: the vRTHS call reuses the tracking compile
+    vt_nb, vt_c, vt_c2 = [], [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        np.concatenate([c_params(vr_spec, vr_plant, vr_P, vr_ticks), c_frame_params(rec, VR_BOUND_M)]).tofile(
+            tmp / "vr_params.bin")
+        ag.tofile(tmp / "vr_ag.bin")
+        for _ in range(repeats):
+            vt_nb.append(run_vrths_kernel(ag, rec, vr_spec, vr_plant, vr_P)[0])
+            t, vc_status, vc_kstop, vr_dm_c, vr_fl_c = run_c_vrths(C_EXE, tmp, 2, nf)
+            vt_c.append(t)
+            t, vc2_status, vc2_kstop, vr_dm_c2, vr_fl_c2 = run_c_vrths(C_EXE_NOSLP, tmp, 2, nf)
+            vt_c2.append(t)
+    vnb_s, vc_s, vc2_s = min(vt_nb), min(vt_c), min(vt_c2)
+    vr_dm_diff, vr_dm_diff2 = max_abs_diff(vr_dm_c, vr_dm_nb), max_abs_diff(vr_dm_c2, vr_dm_nb)
+    vr_f1_diff, vr_f1_diff2 = (max_abs_diff(vr_fl_c[:, 0], vr_fl_nb[:, 0]),
+                               max_abs_diff(vr_fl_c2[:, 0], vr_fl_nb[:, 0]))
+    vr_fl_diff, vr_fl_diff2 = max_abs_diff(vr_fl_c, vr_fl_nb), max_abs_diff(vr_fl_c2, vr_fl_nb)
+    vr_sim_s = vr_ticks / FS
+
     sim_s = n_ticks / FS
     nb_per_sim_s = nb_s / sim_s
     sub_steps = n_ticks * N_SUB
@@ -250,6 +355,36 @@ def main():
         "ratio_python_over_numba": py_per_sim_s / nb_per_sim_s,
         "python_twin_vs_numba_max_abs_dm_diff_m": twin_diff,
         "gcc_build_s": gcc_s,
+        "vrths": {
+            "case": {"fs_hz": FS, "n_sub": N_SUB, "duration_s": vr_sim_s, "n_ticks": vr_ticks,
+                     "controller": "proposed", "structure": frame.name, "integrator": VR_INTEGRATOR,
+                     "record": "el_centro", "pga_g": VR_PGA_G, "bound_m": VR_BOUND_M,
+                     "ag_max_abs_m_s2": float(np.max(np.abs(ag))), "ns_state_len": len(rec.y0)},
+            "numba_status": vr_status,
+            "numba_k_stop": vr_kstop,
+            "numba_signatures": vr_n_sigs,
+            "numba_best_s": vnb_s,
+            "numba_median_s": float(np.median(vt_nb)),
+            "numba_ns_per_tick": 1e9 * vnb_s / vr_ticks,
+            "numba_ns_per_substep": 1e9 * vnb_s / (vr_ticks * N_SUB),
+            "numba_sim_s_per_wall_s": vr_sim_s / vnb_s,
+            "c_best_s": vc_s,
+            "c_median_s": float(np.median(vt_c)),
+            "c_ns_per_tick": 1e9 * vc_s / vr_ticks,
+            "c_sim_s_per_wall_s": vr_sim_s / vc_s,
+            "ratio_numba_over_c": vnb_s / vc_s,
+            "c_noslp_best_s": vc2_s,
+            "c_noslp_ns_per_tick": 1e9 * vc2_s / vr_ticks,
+            "ratio_numba_over_c_noslp": vnb_s / vc2_s,
+            "c_vs_numba_max_abs_dm_diff_m": vr_dm_diff,
+            "c_vs_numba_max_abs_ns_floor1_diff_m": vr_f1_diff,
+            "c_vs_numba_max_abs_ns_floors_diff_m": vr_fl_diff,
+            "c_noslp_vs_numba_max_abs_dm_diff_m": vr_dm_diff2,
+            "c_noslp_vs_numba_max_abs_ns_floor1_diff_m": vr_f1_diff2,
+            "c_noslp_vs_numba_max_abs_ns_floors_diff_m": vr_fl_diff2,
+            "max_abs_dm_m": float(np.nanmax(np.abs(vr_dm_nb))),
+            "max_abs_ns_floor1_m": float(np.nanmax(np.abs(vr_fl_nb[:, 0]))),
+        },
     }
 
     rows = [
@@ -271,10 +406,31 @@ def main():
          f"{twin['seconds']:.2f} s wall, |dm diff| {twin_diff:.1e} m"),
         ("ratio Python / numba (per sim s)", f"{py_per_sim_s / nb_per_sim_s:.0f}", ""),
     ]
+    vr_rows = [
+        (f"numba kernel, {vr_sim_s:.2f} s vRTHS, best of {repeats}", f"{vnb_s * 1e3:.1f} ms",
+         f"median {np.median(vt_nb) * 1e3:.1f} ms"),
+        ("  per tick", f"{1e9 * vnb_s / vr_ticks:.1f} ns",
+         f"{vr_ticks} ticks, {1e9 * vnb_s / (vr_ticks * N_SUB):.1f} ns/sub-step"),
+        ("  simulated s per wall s", f"{vr_sim_s / vnb_s:.0f}", ""),
+        (f"C yardstick, best of {repeats}", f"{vc_s * 1e3:.1f} ms",
+         f"median {np.median(vt_c) * 1e3:.1f} ms, {1e9 * vc_s / vr_ticks:.1f} ns/tick"),
+        ("ratio numba / C", f"{vnb_s / vc_s:.2f}", "target <= 1.3"),
+        ("C vs numba max |dm diff|", f"{vr_dm_diff:.2e} m", f"tol {TOL_M:.0e} m"),
+        ("C vs numba max |NS floor-1 diff|", f"{vr_f1_diff:.2e} m",
+         f"all {nf} floors {vr_fl_diff:.1e} m, tol {TOL_M:.0e} m"),
+        (f"C, -fno-tree-slp-vectorize, best of {repeats}", f"{vc2_s * 1e3:.1f} ms",
+         f"{1e9 * vc2_s / vr_ticks:.1f} ns/tick, |dm diff| {vr_dm_diff2:.1e} m, |floor-1 diff| {vr_f1_diff2:.1e} m"),
+        ("ratio numba / C (SLP off)", f"{vnb_s / vc2_s:.2f}", ""),
+    ]
+    # column widths from the tracking rows alone, so that their lines read as before
     w0 = max(len(r[0]) for r in rows)
     w1 = max(len(r[1]) for r in rows)
     print(f"closed-loop benchmark: proposed controller, {sim_s:.0f} s chirp, fs {FS:.0f} Hz, n_sub {N_SUB}")
     for name, val, note in rows:
+        print(f"  {name:<{w0}}  {val:>{w1}}  {note}")
+    print(f"vRTHS: {frame.name}, {VR_INTEGRATOR}, El Centro at {VR_PGA_G:g} g ({vr_sim_s:.2f} s, {vr_ticks} ticks), "
+          f"proposed controller, fs {FS:.0f} Hz, n_sub {N_SUB}, bound {VR_BOUND_M:.1f} m")
+    for name, val, note in vr_rows:
         print(f"  {name:<{w0}}  {val:>{w1}}  {note}")
 
     if args.json:
@@ -285,6 +441,16 @@ def main():
             sys.exit(f"FAIL: {name} yardstick stopped early: status {st} at tick {ks}")
         if not diff <= TOL_M:
             sys.exit(f"FAIL: {name} and numba d^m differ by {diff:.3e} m (> {TOL_M:.0e} m)")
+    if vr_status != 0 or vr_kstop != vr_ticks:
+        sys.exit(f"FAIL: numba vRTHS kernel stopped early: status {vr_status} at tick {vr_kstop}")
+    for name, st, ks, ddm, df1 in (("C", vc_status, vc_kstop, vr_dm_diff, vr_f1_diff),
+                                   ("C (SLP off)", vc2_status, vc2_kstop, vr_dm_diff2, vr_f1_diff2)):
+        if st != 0 or ks != vr_ticks:
+            sys.exit(f"FAIL: {name} vRTHS yardstick stopped early: status {st} at tick {ks}")
+        if not ddm <= TOL_M:
+            sys.exit(f"FAIL: vRTHS: {name} and numba d^m differ by {ddm:.3e} m (> {TOL_M:.0e} m)")
+        if not df1 <= TOL_M:
+            sys.exit(f"FAIL: vRTHS: {name} and numba NS floor 1 differ by {df1:.3e} m (> {TOL_M:.0e} m)")
 
 
 if __name__ == "__main__":

@@ -5,21 +5,33 @@
  * kernel bit for bit when neither side fuses multiply-adds (build with -ffp-contract=off;
  * numba does not contract without fastmath).
  *
- * usage: closed_loop PARAMS.bin D.bin FS N_SUB REPEATS DM_OUT.bin
+ * Two cases, chosen by the parameter file: prescribed-displacement tracking (ns_active = 0),
+ * and virtual RTHS (ns_active = 1, model-spec 4.4) when the optional frame section is present:
+ * d_k is then the numerical-substructure (NS) floor-1 displacement, and after the plant tick
+ * the NS is advanced with the ground acceleration a_g,k and the damper force measured at t_k:
+ * y_{k+1} = Phi y_k + Psi y_{k-1} + ga a_g,k + gf f_k (rths.kernels.frame.frame_step).
  *
- *   D.bin       desired displacement d_k [m], float64, N values.
+ * usage: closed_loop PARAMS.bin IN.bin FS N_SUB REPEATS DM_OUT.bin [FLOORS_OUT.bin]
+ *
+ *   IN.bin      tracking: desired displacement d_k [m]; vRTHS: ground acceleration a_g,k at
+ *               t_k [m/s^2]; float64, N values (N = the number of ticks).
  *   PARAMS.bin  float64 values, in this order (scripts/bench.py writes it):
  *                 20 plant constants in rths.kernels.plant.PlantConsts field order,
  *                 stroke_limit,
  *                 code, L, q, R, regressor, kp, ki, integral_step   (CtrlConsts order),
  *                 nw, w[nw]                   inverse-model weights (spec 3.1),
  *                 n, An[n*n] (row-major), Bn[n], Cn[n]   ZOH nominal model (spec 3.2),
- *                 xhat0[q], P0[q*q] (row-major)           KF initial state (spec 3.3).
+ *                 xhat0[q], P0[q*q] (row-major)           KF initial state (spec 3.3),
+ *               and, for vRTHS only, the frame section (rths.kernels.tracking.FrameArrays):
+ *                 1 (the flag), m, n_floors, ns_bound,
+ *                 Phi[m*m] (row-major), Psi[m*m] (row-major), ga[m], gf[m], y0[m], y_prev0[m].
  *   DM_OUT.bin  written: d^m_k [m], float64, N values (NaN after a divergence).
+ *   FLOORS_OUT.bin  vRTHS only, written: NS floor displacements at t_k [m], float64, N x n_floors
+ *               row-major (NaN after a divergence).
  *
- * Prints "status k_stop best_s": the status code (0 ok, 1 non-finite, 2 stroke), the ticks
- * completed, and the best wall time of REPEATS runs of the loop alone (CLOCK_MONOTONIC;
- * the state and histories are reset outside the timed region).
+ * Prints "status k_stop best_s": the status code (0 ok, 1 non-finite, 2 stroke, 3 NS bound),
+ * the ticks completed, and the best wall time of REPEATS runs of the loop alone
+ * (CLOCK_MONOTONIC; the state and histories are reset outside the timed region).
  */
 #define _POSIX_C_SOURCE 199309L
 #include <math.h>
@@ -30,8 +42,9 @@
 
 enum { CTRL_NONE = 0, CTRL_IM = 1, CTRL_AEM_AC = 2, CTRL_PROPOSED = 3 };
 enum { REGRESSOR_AHEAD = 0, REGRESSOR_CAUSAL = 1 };
-enum { STATUS_OK = 0, STATUS_NONFINITE = 1, STATUS_STROKE = 2 };
+enum { STATUS_OK = 0, STATUS_NONFINITE = 1, STATUS_STROKE = 2, STATUS_BOUND = 3 };
 #define MAXN 8 /* nominal order, IM taps and FIR length are all <= 5 */
+#define MAXM 16 /* NS state length: n floors (CDM) or 2n (exact ZOH) */
 
 typedef struct { /* PlantConsts, same field order */
     double gp_cf, gd_cf, x_vmax, K_vp, tau_vp, A_v, K3, K_v, p_s, C_l, K_a, A, m, c_p;
@@ -97,6 +110,12 @@ static void plant_advance(double s[6], double xc, int n_sub, double h, const Pla
         else if (s[1] < -P->x_vmax) s[1] = -P->x_vmax;
     }
 }
+
+typedef struct { /* the NS recursion (FrameArrays): constants and state */
+    int m, n_floors;
+    double bound, Phi[MAXM][MAXM], Psi[MAXM][MAXM], ga[MAXM], gf[MAXM];
+    double y[MAXM], y_prev[MAXM], y_next[MAXM];
+} Frame;
 
 /* ---- controller: spec 3.1-3.4 ---------------------------------------------------------- */
 
@@ -199,6 +218,54 @@ static int run_tracking(const double *d, int N, double fs, int n_sub, const Plan
     return STATUS_OK;
 }
 
+/* ---- the vRTHS loop (run_tracking with ns_active = 1, model-spec 4.4) ------------------ */
+
+static void frame_step(Frame *fr, double a_g, double f)
+{   /* y_next = Phi y + Psi y_prev + ga a_g + gf f; y_prev <- y; y <- y_next */
+    int m = fr->m;
+    for (int i = 0; i < m; i++) {
+        double acc = fr->ga[i] * a_g + fr->gf[i] * f;
+        for (int j = 0; j < m; j++) acc += fr->Phi[i][j] * fr->y[j] + fr->Psi[i][j] * fr->y_prev[j];
+        fr->y_next[i] = acc;
+    }
+    for (int i = 0; i < m; i++) {
+        fr->y_prev[i] = fr->y[i];
+        fr->y[i] = fr->y_next[i];
+    }
+}
+
+static int run_vrths(double *d, const double *ag, int N, double fs, int n_sub, const Plant *P,
+                     double stroke_limit, const Ctrl *c, CtrlState *a, double s[6], double *dm, double *force,
+                     Frame *fr, double *floors, int *k_stop)
+{
+    double h = 1.0 / (fs * n_sub);
+    int nf = fr->n_floors;
+    for (int k = 0; k < N; k++) {
+        double x = s[3];                                           /* 1: read d^m_k = x(t_k), f_k */
+        dm[k] = x;
+        double fk = P->zeta * s[5] + P->lam * s[4];
+        force[k] = fk;
+        *k_stop = k;
+        if (!isfinite(x) || !isfinite(fk)) return STATUS_NONFINITE;
+        if (fabs(x) > stroke_limit) return STATUS_STROKE;
+        int status = STATUS_OK;                                    /* NS floors at t_k */
+        for (int i = 0; i < nf; i++) {
+            double yi = fr->y[i];
+            floors[(size_t)k * nf + i] = yi;
+            if (!isfinite(yi)) status = STATUS_NONFINITE;
+            else if (fabs(yi) > fr->bound) status = STATUS_BOUND;
+        }
+        if (status != STATUS_OK) return status;
+        d[k] = fr->y[0];                                           /* d_k = NS floor 1 */
+        double dc = controller_step(k, d, x, c, a);                /* 2-3: d_k -> d^c_k */
+        if (!isfinite(dc)) return STATUS_NONFINITE;
+        plant_advance(s, dc, n_sub, h, P);                         /* 4: hold d^c_k over the tick */
+        frame_step(fr, ag[k], fk);                                 /* 5: NS under a_g,k and f_k */
+    }
+    *k_stop = N;
+    return STATUS_OK;
+}
+
 /* ---- input / output -------------------------------------------------------------------- */
 
 static double *read_f64(const char *path, long *count)
@@ -230,12 +297,12 @@ static int take_count(const double *p, long np, long *pos, int max)
 
 int main(int argc, char **argv)
 {
-    if (argc != 7) {
-        fprintf(stderr, "usage: %s PARAMS.bin D.bin FS N_SUB REPEATS DM_OUT.bin\n", argv[0]);
+    if (argc != 7 && argc != 8) {
+        fprintf(stderr, "usage: %s PARAMS.bin IN.bin FS N_SUB REPEATS DM_OUT.bin [FLOORS_OUT.bin]\n", argv[0]);
         return 2;
     }
     long np, N, pos = 0;
-    double *p = read_f64(argv[1], &np), *d = read_f64(argv[2], &N);
+    double *p = read_f64(argv[1], &np), *d = read_f64(argv[2], &N); /* vRTHS: d holds a_g until below */
     double fs = atof(argv[3]);
     int n_sub = atoi(argv[4]), repeats = atoi(argv[5]);
 
@@ -266,7 +333,36 @@ int main(int argc, char **argv)
     for (int i = 0; i < c.q; i++) xhat0[i] = take(p, np, &pos);
     for (int i = 0; i < c.q; i++)
         for (int j = 0; j < c.q; j++) P0[i][j] = take(p, np, &pos);
+    Frame fr, fr0;
+    int ns_active = 0;
+    if (pos < np) { /* the optional frame section: vRTHS */
+        if (take(p, np, &pos) != 1.0) { fprintf(stderr, "params file: expected the frame flag 1\n"); return 2; }
+        ns_active = 1;
+        memset(&fr0, 0, sizeof fr0);
+        fr0.m = take_count(p, np, &pos, MAXM);
+        fr0.n_floors = take_count(p, np, &pos, fr0.m);
+        fr0.bound = take(p, np, &pos);
+        for (int i = 0; i < fr0.m; i++)
+            for (int j = 0; j < fr0.m; j++) fr0.Phi[i][j] = take(p, np, &pos);
+        for (int i = 0; i < fr0.m; i++)
+            for (int j = 0; j < fr0.m; j++) fr0.Psi[i][j] = take(p, np, &pos);
+        for (int i = 0; i < fr0.m; i++) fr0.ga[i] = take(p, np, &pos);
+        for (int i = 0; i < fr0.m; i++) fr0.gf[i] = take(p, np, &pos);
+        for (int i = 0; i < fr0.m; i++) fr0.y[i] = take(p, np, &pos);
+        for (int i = 0; i < fr0.m; i++) fr0.y_prev[i] = take(p, np, &pos);
+    }
     if (pos != np) { fprintf(stderr, "params file: %ld values left over\n", np - pos); return 2; }
+    if ((argc == 8) != ns_active) {
+        fprintf(stderr, "FLOORS_OUT.bin is %s\n", ns_active ? "required with a frame section" : "for vRTHS only");
+        return 2;
+    }
+    double *ag = NULL, *floors = NULL;
+    if (ns_active) { /* IN.bin was a_g; d is written by the loop */
+        ag = d;
+        d = malloc((size_t)N * sizeof(double));
+        floors = malloc((size_t)N * fr0.n_floors * sizeof(double));
+        if (!d || !floors) { fprintf(stderr, "out of memory\n"); return 2; }
+    }
 
     CtrlState a;
     double *hist = malloc((size_t)N * (5 + c.q) * sizeof(double));
@@ -289,10 +385,19 @@ int main(int argc, char **argv)
         memset(hist, 0, (size_t)N * (5 + c.q) * sizeof(double));
         for (long k = 0; k < N; k++) dm[k] = force[k] = NAN;
         double s[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+        if (ns_active) {
+            fr = fr0;
+            memset(d, 0, (size_t)N * sizeof(double));
+            for (long k = 0; k < N * fr0.n_floors; k++) floors[k] = NAN;
+        }
 
         struct timespec t0, t1;
         clock_gettime(CLOCK_MONOTONIC, &t0);
-        status = run_tracking(d, (int)N, fs, n_sub, &P, stroke_limit, &c, &a, s, dm, force, &k_stop);
+        if (ns_active)
+            status = run_vrths(d, ag, (int)N, fs, n_sub, &P, stroke_limit, &c, &a, s, dm, force, &fr, floors,
+                               &k_stop);
+        else
+            status = run_tracking(d, (int)N, fs, n_sub, &P, stroke_limit, &c, &a, s, dm, force, &k_stop);
         clock_gettime(CLOCK_MONOTONIC, &t1);
         double dt = (double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec);
         if (dt < best) best = dt;
@@ -301,7 +406,13 @@ int main(int argc, char **argv)
     FILE *f = fopen(argv[6], "wb");
     if (!f || fwrite(dm, sizeof(double), (size_t)N, f) != (size_t)N) { perror(argv[6]); return 2; }
     fclose(f);
+    if (ns_active) {
+        size_t nv = (size_t)N * fr0.n_floors;
+        f = fopen(argv[7], "wb");
+        if (!f || fwrite(floors, sizeof(double), nv, f) != nv) { perror(argv[7]); return 2; }
+        fclose(f);
+    }
     printf("%d %d %.9f\n", status, k_stop, best);
-    free(p); free(d); free(hist); free(dm); free(force);
+    free(p); free(d); free(ag); free(floors); free(hist); free(dm); free(force);
     return 0;
 }

@@ -1,0 +1,75 @@
+"""Sweep axes: the ``sweep:`` section of a study, as groups of dotted keys and their values.
+
+::
+
+    sweep:
+      controllers.proposed.q: [2, 3, 4, 5]            # a grid axis: a list ...
+      plant.actuator.m: {start: 60, stop: 100, step: 20}   # ... or a range (stop included)
+      zip:                                            # paired axes, varied together
+        controllers.proposed.kp: [0.2, 0.2, 0.5]
+        controllers.proposed.ki: [0.0, 0.1, 0.0]
+
+The runs are the cartesian product of the grid axes and the zip groups (``zip`` may also be a
+list of groups). Every key becomes a column of the results table.
+"""
+
+import itertools
+import math
+
+
+class SweepError(ValueError):
+    def __init__(self, key, message):
+        self.key = key
+        super().__init__(message)
+
+
+def expand_values(key, spec):
+    """A list of values, or ``{start, stop, step}`` (stop included when on the grid)."""
+    if isinstance(spec, list):
+        if not spec:
+            raise SweepError(key, "expected a non-empty list of values")
+        return spec
+    if isinstance(spec, dict) and set(spec) == {"start", "stop", "step"}:
+        start, stop, step = spec["start"], spec["stop"], spec["step"]
+        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (start, stop, step)):
+            raise SweepError(key, f"expected numbers for start, stop, step, found {spec}")
+        if step == 0 or (stop - start) / step < 0:
+            raise SweepError(key, f"a step of {step} never goes from {start} to {stop}")
+        n = int(math.floor((stop - start) / step + 1e-9)) + 1
+        if n > 100_000:
+            raise SweepError(key, f"the range has {n} values; expected at most 100000")
+        ints = all(isinstance(v, int) for v in (start, stop, step))
+        # start + i * step, not accumulated: no drift; rounded to 12 digits to drop round-off
+        return [start + i * step if ints else round(start + i * step, 12) for i in range(n)]
+    raise SweepError(key, f"expected a list of values or {{start, stop, step}}, found {spec!r}")
+
+
+def sweep_groups(sweep: dict):
+    """[(keys, rows)] with rows a list of value tuples; raises SweepError naming the key."""
+    groups = []
+    for key, spec in sweep.items():
+        if key != "zip":
+            groups.append(([key], [(v,) for v in expand_values(key, spec)]))
+            continue
+        zips = spec if isinstance(spec, list) else [spec]
+        for z in zips:
+            if not isinstance(z, dict) or not z:
+                raise SweepError("zip", "expected a mapping of dotted keys to equally long value lists")
+            keys = list(z)
+            columns = [expand_values(f"zip.{k}", z[k]) for k in keys]
+            lengths = {k: len(c) for k, c in zip(keys, columns)}
+            if len(set(lengths.values())) != 1:
+                raise SweepError("zip", f"expected equally long lists, found lengths {lengths}")
+            groups.append((keys, list(zip(*columns))))
+    return groups
+
+
+def sweep_keys(sweep: dict):
+    return [k for keys, _ in sweep_groups(sweep) for k in keys]
+
+
+def sweep_points(sweep: dict):
+    """Every point of the sweep as a list of (key, value) pairs, in a stable order."""
+    groups = sweep_groups(sweep)
+    for combo in itertools.product(*[rows for _, rows in groups]):
+        yield [(k, v) for (keys, _), row in zip(groups, combo) for k, v in zip(keys, row)]
