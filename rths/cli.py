@@ -20,11 +20,12 @@ ConfigArg = Annotated[Path, typer.Argument(help="study config (YAML)", show_defa
 SetOpt = Annotated[Optional[list[str]], typer.Option("--set", help="override a config value: dotted.key=value (repeatable)")]
 
 
-def _load(config: Path, overrides):
-    from .config import load_study
+def _load(config: Path, overrides, out=None, only=None):
+    """Every study of the file (a list), or exit 2 printing every problem."""
+    from .config import load_studies
 
     try:
-        return load_study(config, overrides or [])
+        return load_studies(config, overrides or [], out, only)
     except ConfigError as exc:
         for loc, msg in exc.issues:
             typer.echo(f"{loc}: {msg}" if loc else msg, err=True)
@@ -67,13 +68,24 @@ def run(
     set_: SetOpt = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar or summary")] = False,
 ):
-    """Run a study: every missing run is simulated, then DIR/<study>/indicators.parquet is written."""
-    from .runner import run_study
+    """Run the studies of a config: every missing run is simulated, then DIR/<study>/ is written.
 
-    study = _load(config, set_)
-    if study.kind == "identify":
-        _identify(study, out, quiet)
-        return
+    A file with several studies (``studies:``) runs them in order, so that a study can use an
+    earlier one's results (``{from: study:NAME}``).
+    """
+    studies = _load(config, set_, out)
+    for i, study in enumerate(studies):
+        if study.deferred:  # its references to earlier studies can be read now
+            study = _load(config, set_, out, only=i)[0]
+        if study.kind == "identify":
+            _identify(study, out, quiet)
+        else:
+            _run_one(study, out, jobs, quiet)
+
+
+def _run_one(study, out, jobs, quiet):
+    from .runner import run_study, summarize
+
     err = Console(stderr=True)
     out_console = Console()
     if quiet:
@@ -88,13 +100,38 @@ def run(
 
             df = run_study(study, out, jobs, progress)
     failed = df[df["status"] != "ok"]
+    axes = study.config.axes
     if not quiet:
-        _summary(df, study.config.axes, out_console)
+        if len(df) <= 40:
+            _summary(df, axes, out_console)
+        summary = summarize(df, axes)
+        if (summary["n_runs"] > 1).any():
+            _grouped(summary, axes, out_console)
         out_console.print(f"{len(df)} runs, {len(failed)} not ok -> {out / study.name / 'indicators.parquet'}",
                           markup=False, highlight=False)
+        sel = out / study.name / "selection.json"
+        if study.config.select is not None and sel.is_file():
+            import json
+
+            s = json.loads(sel.read_text())
+            out_console.print(f"selected ({s['metric']} smallest, {s['value']:.4g}): "
+                              + ", ".join(f"{k} = {v}" for k, v in s["axes"].items()), markup=False, highlight=False)
     for _, r in failed.iterrows():
         err.print(f"run {r['run_id']} ({r['signal']}, {r['controller']}): {r['status']}: {r['message']}",
                   markup=False, highlight=False)
+
+
+def _grouped(summary, axes, console):
+    table = Table(title="mean (standard deviation) over signals and records, ok runs")
+    metrics = [("j1_delay_ms", "J1 [ms]", 2), ("j2_nrms_pct", "J2 [%]", 3), ("j3_peak_pct", "J3 [%]", 3),
+               ("j4_nrms_floor1_pct", "J4 [%]", 3), ("j7_peak_floor1_pct", "J7 [%]", 3)]
+    metrics = [m for m in metrics if f"{m[0]}_mean" in summary.columns]
+    for col in ["controller", *axes, "ok", *[m[1] for m in metrics]]:
+        table.add_column(escape(col), justify="right" if col.startswith("J") else "left", no_wrap=True)
+    for _, r in summary.iterrows():
+        table.add_row(str(r["controller"]), *[_fmt(r[a]) for a in axes], f"{r['n_ok']}/{r['n_runs']}",
+                      *[f"{_fmt(r[m + '_mean'], d)} ({_fmt(r[m + '_std'], d)})" for m, _, d in metrics])
+    console.print(table)
 
 
 def _identify(study, out, quiet):
@@ -133,7 +170,12 @@ def identify(
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no summary")] = False,
 ):
     """Identify the plant: nominal models of order 1-4, the 2 Hz delay, x0 and KF-ADC theta0."""
-    study = _load(config, set_)
+    studies = _load(config, set_, out)
+    if len(studies) != 1:
+        typer.echo(f"{config}: expected one identification study, found {len(studies)} studies "
+                   f"(use `rths run` for a multi-study file)", err=True)
+        raise typer.Exit(code=2)
+    study = studies[0]
     if study.kind != "identify":
         typer.echo(f"{config}: kind: expected identify for `rths identify`, found {study.kind!r} "
                    f"(use `rths run`)", err=True)
@@ -144,36 +186,39 @@ def identify(
 @app.command()
 def validate(config: ConfigArg, set_: SetOpt = None):
     """Check a config and list the runs it expands to; runs nothing."""
+    for study in _load(config, set_):
+        _validate_one(config, study)
+
+
+def _validate_one(config, study):
     from .sweep import sweep_groups
 
-    study = _load(config, set_)
     c = study.config
-    console = Console()
     if study.kind == "identify":
         ident = c.identification
-        console.print(f"{config}: identification study {c.study!r} is valid: {ident.signal.f0_hz:g}-"
+        typer.echo(f"{config}: identification study {c.study!r} is valid: {ident.signal.f0_hz:g}-"
                       f"{ident.signal.f1_hz:g} Hz chirp, {ident.signal.duration_s:g} s, {ident.input} input, "
-                      f"orders {ident.orders}", markup=False, highlight=False)
+                      f"orders {ident.orders}")
         return
     cases = []
     if c.signals:
         cases.append(f"{len(c.signals)} signals")
     if c.vrths is not None:
         cases.append(f"{len(c.vrths.records)} records x {len(c.vrths.scaling.values)} scalings")
-    console.print(f"{config}: study {c.study!r} is valid: {len(study.runs)} runs "
-                  f"(({' + '.join(cases)}) x {len(c.controllers)} controllers"
+    typer.echo(f"{config}: study {c.study!r} is valid: {len(study.runs)} runs "
+                  + ("(with placeholders for earlier studies' results) " if study.deferred else "")
+                  + f"(({' + '.join(cases)}) x {len(c.controllers)} controllers"
                   + (f" x sweep {' x '.join('(' + ', '.join(keys) + f')[{len(rows)}]' for keys, rows in sweep_groups(c.sweep))}"
                      if c.sweep else "")
-                  + f"), f_s = {c.sample_rate_hz:g} Hz, {c.substeps} RK4 sub-steps per tick",
-                  markup=False, highlight=False)
+                  + f"), f_s = {c.sample_rate_hz:g} Hz, {c.substeps} RK4 sub-steps per tick")
     if c.vrths is not None:
         from .structures import build_structure
 
         frame = build_structure(c.vrths.structure)
         freqs = " / ".join(f"{f:.3f}" for f in frame.natural_frequencies_hz())
         ratios = " / ".join(f"{100 * z:.2f}" for z in frame.damping_ratios())
-        console.print(f"vRTHS structure {frame.name!r}: {frame.n} floors, natural frequencies {freqs} Hz, "
-                      f"damping {ratios} %, integrator {c.vrths.integrator}", markup=False, highlight=False)
+        typer.echo(f"vRTHS structure {frame.name!r}: {frame.n} floors, natural frequencies {freqs} Hz, "
+                      f"damping {ratios} %, integrator {c.vrths.integrator}")
 
 
 @app.command()

@@ -30,6 +30,16 @@ from .yamlio import load_with_lines, parse_scalar
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
 
 
+class SelectSpec(BaseModel):
+    """``select: {minimize: j3_peak_pct, controller: proposed}``: the sweep point whose metric,
+    averaged over the study's signals and records, is smallest; written to selection.json and
+    usable by later studies as ``{from: study:NAME, selected: AXIS}``."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    minimize: str = Field(pattern=r"^(j\d+_[a-z0-9_]+|ate_(max|mean)_mm)$", description="an indicator column")
+    controller: Optional[str] = Field(None, description="only this controller's runs")
+
+
 class _RunStudy(BaseModel):
     """What tracking and vRTHS studies share: rate, plant, indicators, controllers, sweep."""
 
@@ -44,6 +54,7 @@ class _RunStudy(BaseModel):
     controllers: dict[str, ControllerSpec] = Field(min_length=1)
     sweep: dict[str, Any] = Field(default_factory=dict, description="dotted key -> values (rths.sweep)")
     save_histories: StrictBool = False
+    select: Optional["SelectSpec"] = Field(None, description="after the runs, pick the sweep point minimising a metric")
 
     @field_validator("controllers")
     @classmethod
@@ -64,6 +75,15 @@ class _RunStudy(BaseModel):
     def axes(self):
         """The sweep's dotted keys: one results column each."""
         return sweep_keys(self.sweep)
+
+    @model_validator(mode="after")
+    def _select_needs_sweep(self):
+        if self.select is not None:
+            if not self.sweep:
+                raise ValueError("select: expected a sweep to select from, found none")
+            if self.select.controller is not None and self.select.controller not in self.controllers:
+                raise ValueError(f"select.controller: no controller named {self.select.controller!r}")
+        return self
 
 
 def _check_names(mapping):
@@ -145,6 +165,7 @@ class Study:
     """A loaded, validated study: the config, its source, and the expanded runs."""
 
     def __init__(self, config: StudyConfig, raw: dict, source: str, base_dir: Path, runs: list):
+        self.deferred = False  # placeholders stand in for results of an earlier study
         self.config = config
         self.raw = raw
         self.source = source
@@ -319,34 +340,122 @@ def _check_signal_files(raw, lines, source, base_dir):
 IDENTIFIED_VECTORS = {"kf": "x0_kf", "ls": "x0_ls"}
 # controller keys that can name an identification result: key -> the keys allowed beside `from`
 IDENTIFIED_KEYS = {"nominal": {"order"}, "x0": {"estimator"}, "theta0": set(), "delay_ms": set()}
+STUDY_PREFIX = "study:"
+SELECTION_FILE = "selection.json"
 
 
-def _resolve_identified(raw, lines, source, base_dir):
-    """Replace ``{from: PATH, ...}`` references to identification results by their numbers.
+class _RefContext:
+    """Where ``study:NAME`` references point, and whether placeholders stood in for them."""
+
+    def __init__(self, out_dir=None, earlier=(), entries=()):
+        self.out_dir = Path(out_dir) if out_dir is not None else None
+        self.earlier = list(earlier)
+        self.entries = entries
+        self.deferred = False
+
+    def target(self, ref: str, base_dir: Path):
+        """(path, earlier study name or None); raises ValueError for an unknown study."""
+        if not ref.startswith(STUDY_PREFIX):
+            return resolve(ref, base_dir), None
+        name = ref[len(STUDY_PREFIX):]
+        if name not in self.earlier:
+            raise ValueError(f"no earlier study named {name!r} in this file (have: {', '.join(self.earlier) or 'none'})")
+        return (self.out_dir or Path("results")) / name, name
+
+    def earlier_sweep_value(self, name, key):
+        for raw, _ in self.entries:
+            if raw.get("study") == name:
+                try:
+                    keys_rows = sweep_groups(raw.get("sweep") or {})
+                except SweepError:
+                    return None
+                for keys, rows in keys_rows:
+                    if key in keys:
+                        return rows[0][keys.index(key)]
+        return None
+
+
+def _placeholder(key, ref, spec):
+    """A valid stand-in for a reference to results that do not exist yet (validation only)."""
+    from .nominal import PAPER_TABLE4
+
+    q = spec.get("q", 4) if isinstance(spec.get("q", 4), int) else 4
+    if key == "nominal":
+        num, den = PAPER_TABLE4.get(ref.get("order", 2), PAPER_TABLE4[2])
+        return {"numerator": list(num), "denominator": list(den), "source": "placeholder"}
+    if key == "x0":
+        return [0.0] * q
+    if key == "theta0":
+        return [1.0] + [0.5] * (q - 1)
+    return 1.0
+
+
+def _read_selection(path, axis):
+    import json
+
+    f = Path(path) / SELECTION_FILE
+    if not f.is_file():
+        raise InputFileError(f, "selection not found (expected a study run with `select:`)")
+    try:
+        sel = json.loads(f.read_text())
+    except ValueError as exc:
+        raise InputFileError(f, f"not valid JSON ({exc})") from None
+    axes = sel.get("axes", {})
+    if axis not in axes:
+        raise InputFileError(f, f"no selected value for {axis!r} (has {sorted(axes)})")
+    return axes[axis]
+
+
+def _resolve_identified(raw, lines, source, base_dir, refs=None):
+    """Replace ``{from: PATH, ...}`` references to earlier results by their numbers.
 
     ``nominal: {from: PATH, order: N}`` becomes explicit coefficients (with ``source``);
     ``x0: {from: PATH, estimator: kf | ls}`` the identified additive-error vector;
-    ``theta0: {from: PATH}`` the KF-ADC taps; ``delay_ms: {from: PATH}`` the PE delay. A
-    reference that cannot be read is an issue naming the config line and the file.
+    ``theta0: {from: PATH}`` the KF-ADC taps; ``delay_ms: {from: PATH}`` the PE delay;
+    any field ``{from: PATH, selected: AXIS}`` the value a ``select:`` study chose. PATH is a
+    results folder (relative to the config) or ``study:NAME``, an earlier study of the same
+    file. A reference that cannot be read is an issue naming the config line and the file.
     """
+    refs = refs or _RefContext()
     issues = []
     ctrls = raw.get("controllers")
     for name, spec in (ctrls.items() if isinstance(ctrls, dict) else []):
         if not isinstance(spec, dict):
             continue
-        for key, allowed in IDENTIFIED_KEYS.items():
-            ref = spec.get(key)
+        for key, ref in list(spec.items()):
             if not (isinstance(ref, dict) and "from" in ref):
                 continue
             path = ("controllers", name, key)
             where = f"{_where(source, _line_of(lines, path + ('from',)))}: controllers.{name}.{key}"
-            allowed = allowed | {"from"}
+            allowed = {"from", "selected"} if "selected" in ref else IDENTIFIED_KEYS.get(key, set()) | {"from"}
+            if key not in IDENTIFIED_KEYS and "selected" not in ref:
+                issues.append((where, f"{{from: ...}} is accepted by {', '.join(IDENTIFIED_KEYS)}, "
+                                      f"or by any field with `selected: AXIS`"))
+                continue
             if set(ref) - allowed or not isinstance(ref["from"], str):
                 issues.append((where, f"expected {{{', '.join(sorted(allowed))}}}, found keys {sorted(ref)}"))
                 continue
-            target = resolve(ref["from"], base_dir)
             try:
-                if key == "nominal":
+                target, study_name = refs.target(ref["from"], base_dir)
+            except ValueError as exc:
+                issues.append((f"{where}.from", str(exc)))
+                continue
+            if study_name is not None and not target.exists():
+                # an earlier study of this file that has not run yet
+                refs.deferred = True
+                if "selected" in ref:
+                    value = refs.earlier_sweep_value(study_name, ref["selected"])
+                    if value is None:
+                        issues.append((f"{where}.selected", f"study {study_name!r} does not sweep {ref['selected']!r}"))
+                        continue
+                    spec[key] = value
+                else:
+                    spec[key] = _placeholder(key, ref, spec)
+                continue
+            try:
+                if "selected" in ref:
+                    spec[key] = _read_selection(target, ref["selected"])
+                elif key == "nominal":
                     order = ref.get("order", 2)
                     if order not in (1, 2, 3, 4):
                         issues.append((f"{where}.order", f"expected 1, 2, 3 or 4, found {order!r}"))
@@ -376,15 +485,7 @@ def _issue_order(issue):
     return (0, int(tail)) if tail.isdigit() else (1, 0)
 
 
-def load_study(path, overrides: list[str] = ()) -> Study:
-    """Read, validate and expand a study config. Raises :class:`ConfigError` listing every issue."""
-    path = Path(path)
-    source = str(path)
-    if not path.is_file():
-        raise ConfigError([(source, "config file not found")])
-    raw, lines = load_with_lines(path.read_text(), source)
-    if not isinstance(raw, dict):
-        raise ConfigError([(f"{source}:1", "expected a mapping of study settings at the top level")])
+def _apply_overrides(raw, lines, overrides):
     issues = []
     for item in overrides:
         if "=" not in item:
@@ -400,24 +501,102 @@ def load_study(path, overrides: list[str] = ()) -> Study:
         else:
             set_dotted(raw, key, parse_scalar(value))
             lines[tuple(key.split("."))] = SET_LINE
-    base_dir = path.parent
+    return issues
+
+
+def _deep_merge(base, over):
+    out = copy.deepcopy(base)
+    for k, v in over.items():
+        out[k] = _deep_merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else copy.deepcopy(v)
+    return out
+
+
+def _read_file(path):
+    """[(raw study, lines)] of a config file: one study, or ``studies:`` with ``defaults:``."""
+    path = Path(path)
+    source = str(path)
+    if not path.is_file():
+        raise ConfigError([(source, "config file not found")])
+    raw, lines = load_with_lines(path.read_text(), source)
+    if not isinstance(raw, dict):
+        raise ConfigError([(f"{source}:1", "expected a mapping of study settings at the top level")])
+    if "studies" not in raw:
+        return [(raw, lines)]
+    extra = set(raw) - {"studies", "defaults", "description"}
+    studies, defaults = raw["studies"], raw.get("defaults") or {}
+    if extra or not isinstance(studies, list) or not studies or not isinstance(defaults, dict):
+        raise ConfigError([(f"{source}:1", "a multi-study file holds `studies:` (a list of studies) and an "
+                                           f"optional `defaults:` mapping" + (f"; unknown keys {sorted(extra)}" if extra else ""))])
+    out = []
+    for i, st in enumerate(studies):
+        if not isinstance(st, dict):
+            raise ConfigError([(f"{source}:{_line_of(lines, ('studies', i))}: studies.{i}", "expected a study mapping")])
+        # line numbers: the study's own keys, then the defaults it inherits
+        sub = {p[1:]: ln for p, ln in lines.items() if p[:1] == ("defaults",)}
+        sub.update({p[2:]: ln for p, ln in lines.items() if p[:2] == ("studies", i) and len(p) > 2})
+        out.append((_deep_merge(defaults, st), sub))
+    return out
+
+
+def load_study(path, overrides: list[str] = (), out_dir=None) -> Study:
+    """Read, validate and expand a one-study config. Raises :class:`ConfigError` listing every issue."""
+    studies = load_studies(path, overrides, out_dir)
+    if len(studies) != 1:
+        raise ConfigError([(str(path), f"expected one study, found {len(studies)} (use load_studies)")])
+    return studies[0]
+
+
+def load_studies(path, overrides: list[str] = (), out_dir=None, only=None) -> list:
+    """Every study of a config file, validated and expanded.
+
+    ``study:NAME`` references (``{from: study:NAME}``) name the results of an earlier study of
+    the same file under ``out_dir``; while those do not exist yet, placeholders stand in and
+    the study is marked ``deferred`` (load it again, with ``only``, once the earlier ones ran).
+    """
+    path = Path(path)
+    source = str(path)
+    entries = _read_file(path)
+    studies, names, issues = [], [], []
+    for i, (raw, lines) in enumerate(entries):
+        name = raw.get("study")
+        if only is not None and i != only:
+            names.append(name)
+            continue
+        try:
+            studies.append(_load_one(raw, lines, source, path.parent, overrides, out_dir, names, entries))
+        except ConfigError as exc:
+            issues += exc.issues
+        names.append(name)
+    dup = {n for n in names if names.count(n) > 1}
+    if dup:
+        issues.append((source, f"study names must be unique in a file, found {sorted(dup)} more than once"))
+    if issues:
+        raise ConfigError(list(dict.fromkeys(issues)))
+    return studies
+
+
+def _load_one(raw, lines, source, base_dir, overrides, out_dir, earlier, entries):
+    issues = _apply_overrides(raw, lines, overrides)
     kind = raw.get("kind", "tracking")
     if kind not in KINDS:
         where = _where(source, _line_of(lines, ("kind",)))
         raise ConfigError([(f"{where}: kind", f"expected one of {', '.join(KINDS)}, found {kind!r}")])
+    refs = _RefContext(out_dir, earlier, entries)
     if kind in RUN_KINDS:
         _fill_controller_types(raw)
         issues += _check_sweep_targets(raw, lines, source)
         issues += _check_signal_files(raw, lines, source, base_dir)
-        issues += _resolve_identified(raw, lines, source, base_dir)
+        issues += _resolve_identified(raw, lines, source, base_dir, refs)
     try:
         config = KINDS[kind].model_validate(raw)
     except ValidationError as exc:
         issues += _validation_issues(exc, raw, lines, source)
     if issues:
         raise ConfigError(sorted(issues, key=_issue_order))
-    runs = expand_runs(config, raw, lines, source, base_dir) if kind in RUN_KINDS else []
-    return Study(config, raw, source, base_dir, runs)
+    runs = expand_runs(config, raw, lines, source, base_dir, refs) if kind in RUN_KINDS else []
+    study = Study(config, raw, source, base_dir, runs)
+    study.deferred = refs.deferred
+    return study
 
 
 # --------------------------------------------------------------------------------------------
@@ -480,7 +659,7 @@ def _cases(cfg, base_dir: Path, digests: dict):
             yield f"{name}@{value:g}" + ("g" if v.scaling.mode == "pga_g" else "x"), {"vrths": exp}, cols
 
 
-def expand_runs(config: StudyConfig, raw: dict, lines: dict, source: str, base_dir: Path):
+def expand_runs(config: StudyConfig, raw: dict, lines: dict, source: str, base_dir: Path, refs=None):
     """Every (sweep point, signal, controller) as a run dict; duplicates (same run_id) once."""
     axes = config.axes
     runs, seen, issues, digests = [], set(), [], {}
@@ -491,7 +670,7 @@ def expand_runs(config: StudyConfig, raw: dict, lines: dict, source: str, base_d
             for key, value in pairs:
                 set_dotted(raw_c, key, value)
             _fill_controller_types(raw_c)
-            ref_issues = _resolve_identified(raw_c, lines, source, base_dir)
+            ref_issues = _resolve_identified(raw_c, lines, source, base_dir, refs)
             if ref_issues:
                 issues += ref_issues
                 continue

@@ -211,6 +211,40 @@ def run_identify_study(study, out_dir="results"):
     return fits, summary
 
 
+SUMMARY_STATS = ("mean", "std")
+
+
+def summarize(df: pd.DataFrame, axes) -> pd.DataFrame:
+    """Mean and standard deviation of every indicator per controller and sweep point, over the
+    study's signals and records (the paper's "Mean"/"STD" of Figs. 11, 14, 15, 26); ok runs only.
+    """
+    import re
+
+    metrics = [c for c in df.columns if re.match(r"^(j\d+_|ate_)", c)]
+    keys = ["controller", *[a for a in axes if a in df.columns]]
+    rows = []
+    for group, part in df.groupby(keys, sort=False, dropna=False):
+        group = group if isinstance(group, tuple) else (group,)
+        ok = part[part["status"] == "ok"]
+        row = dict(zip(keys, group), n_runs=len(part), n_ok=len(ok))
+        for m in metrics:
+            row[f"{m}_mean"] = float(ok[m].mean()) if len(ok) else np.nan
+            row[f"{m}_std"] = float(ok[m].std(ddof=1)) if len(ok) > 1 else np.nan
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def select_point(summary: pd.DataFrame, select, axes) -> dict:
+    """The sweep point (axis values) with the smallest mean of ``select.minimize``."""
+    part = summary if select.controller is None else summary[summary["controller"] == select.controller]
+    col = f"{select.minimize}_mean"
+    if col not in part.columns or part[col].isna().all():
+        raise ValueError(f"select: no ok run has {select.minimize}")
+    best = part.loc[part[col].idxmin()]
+    return {"metric": select.minimize, "controller": best["controller"], "value": float(best[col]),
+            "axes": {a: (best[a].item() if hasattr(best[a], "item") else best[a]) for a in axes if a in part.columns}}
+
+
 def run_study(study, out_dir="results", jobs: int = 1, progress=None):
     """Run every missing run of ``study``; write and return the indicator table (pandas).
 
@@ -258,4 +292,12 @@ def run_study(study, out_dir="results", jobs: int = 1, progress=None):
     sink = pa.BufferOutputStream()
     pq.write_table(table, sink)
     atomic_write_bytes(root / "indicators.parquet", sink.getvalue().to_pybytes())
-    return table.to_pandas()
+    df = table.to_pandas()
+    summary = summarize(df, study.config.axes)
+    sink = pa.BufferOutputStream()
+    pq.write_table(pa.Table.from_pandas(summary, preserve_index=False).replace_schema_metadata(table.schema.metadata), sink)
+    atomic_write_bytes(root / "summary.parquet", sink.getvalue().to_pybytes())
+    if study.config.select is not None:
+        selection = select_point(summary, study.config.select, study.config.axes)
+        atomic_write_bytes(root / "selection.json", json.dumps(selection, indent=2).encode())
+    return df

@@ -329,7 +329,8 @@ class StructureSpec(BaseModel):
 
     @model_validator(mode="after")
     def _one_form(self):
-        given = self.model_fields_set - {"name"}
+        # keys given a value (a dump of a spec carries the unused forms as None)
+        given = {k for k in self.model_fields_set if getattr(self, k) is not None} - {"name"}
         forms = {
             "preset": {"preset"},
             "masses/stiffnesses": {"masses", "stiffnesses", "damping_ratios", "damping_modes"},
