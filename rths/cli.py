@@ -67,12 +67,26 @@ def run(
     jobs: Annotated[int, typer.Option("--jobs", "-j", min=1, help="worker processes (spawn)")] = 1,
     set_: SetOpt = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar or summary")] = False,
+    executor: Annotated[str, typer.Option("--executor", help="auto | serial | processes | dask")] = "auto",
+    scheduler: Annotated[Optional[str], typer.Option("--scheduler", help="Dask scheduler address")] = None,
+    local_workers: Annotated[Optional[int], typer.Option(
+        "--local-workers", min=1, help="start a Dask LocalCluster of N workers on 127.0.0.1")] = None,
 ):
     """Run the studies of a config: every missing run is simulated, then DIR/<study>/ is written.
 
     A file with several studies (``studies:``) runs them in order, so that a study can use an
     earlier one's results (``{from: study:NAME}``).
     """
+    if executor not in ("auto", "serial", "processes", "dask"):
+        typer.echo(f"--executor: expected auto, serial, processes or dask, found {executor!r}", err=True)
+        raise typer.Exit(code=2)
+    if executor != "dask" and (scheduler or local_workers):
+        typer.echo("--scheduler and --local-workers need --executor dask", err=True)
+        raise typer.Exit(code=2)
+    if executor == "dask" and scheduler and local_workers:
+        typer.echo("--executor dask: give --scheduler ADDRESS or --local-workers N, not both", err=True)
+        raise typer.Exit(code=2)
+    exec_opts = {"executor": executor, "scheduler": scheduler, "local_workers": local_workers}
     studies = _load(config, set_, out)
     for i, study in enumerate(studies):
         if study.deferred:  # its references to earlier studies can be read now
@@ -80,16 +94,17 @@ def run(
         if study.kind == "identify":
             _identify(study, out, quiet)
         else:
-            _run_one(study, out, jobs, quiet)
+            _run_one(study, out, jobs, quiet, exec_opts)
 
 
-def _run_one(study, out, jobs, quiet):
+def _run_one(study, out, jobs, quiet, exec_opts=None):
     from .runner import run_study, summarize
 
+    exec_opts = exec_opts or {}
     err = Console(stderr=True)
     out_console = Console()
     if quiet:
-        df = run_study(study, out, jobs)
+        df = run_study(study, out, jobs, **exec_opts)
     else:
         with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
                       TimeElapsedColumn(), console=err, transient=False) as bar:
@@ -98,7 +113,7 @@ def _run_one(study, out, jobs, quiet):
             def progress(done, total, row):
                 bar.update(task, completed=done)
 
-            df = run_study(study, out, jobs, progress)
+            df = run_study(study, out, jobs, progress, **exec_opts)
     failed = df[df["status"] != "ok"]
     axes = study.config.axes
     if not quiet:

@@ -16,8 +16,6 @@ import platform
 import sys
 import tempfile
 import traceback
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from multiprocessing import get_context
 from pathlib import Path
 from time import perf_counter
 
@@ -29,6 +27,7 @@ from pydantic import TypeAdapter
 
 from . import __version__
 from .controllers import ControllerSpec
+from .executors import run_dask, run_processes, run_serial
 from .ground_motions import RecordSpec
 from .indicators import IndicatorSettings, tracking_indicators
 from .plant import PlantParams
@@ -54,15 +53,20 @@ def library_versions():
     }
 
 
-def atomic_write_bytes(path: Path, data: bytes):
-    """Write to a temporary file in the same folder, then rename: readers never see half a file."""
+def atomic_write_bytes(path: Path, data: bytes, durable: bool = True):
+    """Write to a temporary file in the same folder, then rename: readers never see half a file.
+
+    The rename alone survives a killed process; ``durable`` also fsyncs, against a power cut
+    (skipped for the per-run files, where it would cost more than a short run).
+    """
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
-            os.fsync(fh.fileno())
+            if durable:
+                os.fsync(fh.fileno())
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -245,15 +249,18 @@ def select_point(summary: pd.DataFrame, select, axes) -> dict:
             "axes": {a: (best[a].item() if hasattr(best[a], "item") else best[a]) for a in axes if a in part.columns}}
 
 
-def run_study(study, out_dir="results", jobs: int = 1, progress=None):
+def run_study(study, out_dir="results", jobs: int = 1, progress=None, executor: str = "auto",
+              scheduler: str | None = None, local_workers: int | None = None):
     """Run every missing run of ``study``; write and return the indicator table (pandas).
 
     Parameters
     ----------
     study : :class:`rths.config.Study`.
     out_dir : results root; the study writes to ``out_dir/<study>/``.
-    jobs : worker processes (1 = in this process; > 1 = spawn-based pool).
-    progress : optional callable ``progress(done, total, row)`` called after each run.
+    jobs : worker processes for ``executor="processes"`` (``auto``: serial for 1, else processes).
+    progress : optional callable ``progress(done, total, row)`` called as runs finish.
+    executor : ``auto``, ``serial``, ``processes`` or ``dask`` (see :mod:`rths.executors`).
+    scheduler, local_workers : the Dask cluster (an address, or a LocalCluster size).
     """
     root = Path(out_dir) / study.name
     runs_dir = root / "runs"
@@ -266,22 +273,25 @@ def run_study(study, out_dir="results", jobs: int = 1, progress=None):
     if progress:
         progress(len(done), total, None)
 
-    def record(row):
-        rec = {"rths_version": __version__, "row": row, "params": by_id[row["run_id"]]["params"]}
-        atomic_write_bytes(runs_dir / f"{row['run_id']}.json", json.dumps(rec, allow_nan=True).encode())
-        done[row["run_id"]] = row
-        if progress:
-            progress(len(done), total, row)
-
     base_dir = str(study.base_dir)
-    if jobs <= 1 or len(todo) <= 1:
-        for run in todo:
-            record(execute_run(run, base_dir, hist_dir))
+    if executor == "auto":
+        executor = "serial" if jobs <= 1 or len(todo) <= 1 else "processes"
+    if executor == "serial":
+        finished = run_serial(todo, base_dir, hist_dir)
+    elif executor == "processes":
+        finished = run_processes(todo, base_dir, hist_dir, jobs)
+    elif executor == "dask":
+        finished = run_dask(todo, base_dir, hist_dir, scheduler, local_workers)
     else:
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
-            futures = [pool.submit(execute_run, run, base_dir, hist_dir) for run in todo]
-            for fut in as_completed(futures):
-                record(fut.result())
+        raise ValueError(f"executor: expected auto, serial, processes or dask, found {executor!r}")
+    for batch_rows in finished:
+        for row in batch_rows:
+            rec = {"rths_version": __version__, "row": row, "params": by_id[row["run_id"]]["params"]}
+            atomic_write_bytes(runs_dir / f"{row['run_id']}.json", json.dumps(rec, allow_nan=True).encode(),
+                               durable=False)
+            done[row["run_id"]] = row
+        if progress:
+            progress(len(done), total, batch_rows[-1])
 
     rows = []
     for r in study.runs:

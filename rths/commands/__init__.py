@@ -1,0 +1,1 @@
+"""Optional rths commands (plots, report), each with a register(app) hook for the main CLI."""
