@@ -21,13 +21,59 @@ from .identification import (IdentificationSettings, load_identified_nominal, lo
 from .ground_motions import FileRecordSpec, RecordSpec
 from .indicators import IndicatorSettings
 from .plant import PlantParams
-from .sweep import SweepError, sweep_groups, sweep_keys, sweep_points
+from .sweep import SEED_KEY, SweepError, perturbation_group, sweep_groups
 from .signals import CsvSignal, ReferenceResponseSignal, SignalSpec, read_displacement_csv, resolve
 from .structures import StructureSpec
 from .vrths import ScalingSpec
 from .yamlio import load_with_lines, parse_scalar
 
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
+
+
+class Distribution(BaseModel):
+    """``{dist: normal, mean, std | rel_std}`` or ``{dist: uniform, low, high | rel}``; a missing
+    mean or range is centred on the parameter's configured value."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    dist: Literal["normal", "uniform"]
+    mean: Optional[float] = None
+    std: Optional[float] = Field(None, ge=0)
+    rel_std: Optional[float] = Field(None, ge=0, description="std as a fraction of the centre")
+    low: Optional[float] = None
+    high: Optional[float] = None
+    rel: Optional[float] = Field(None, ge=0, description="uniform on centre * (1 -/+ rel)")
+
+    @model_validator(mode="after")
+    def _complete(self):
+        if self.dist == "normal":
+            if (self.std is None) == (self.rel_std is None) or self.low is not None or self.high is not None \
+                    or self.rel is not None:
+                raise ValueError("normal: expected std or rel_std (one of them), and optionally mean")
+        else:
+            given = (self.low is not None and self.high is not None, self.rel is not None)
+            if sum(given) != 1 or self.std is not None or self.rel_std is not None or self.mean is not None:
+                raise ValueError("uniform: expected low and high, or rel")
+            if self.low is not None and self.high <= self.low:
+                raise ValueError(f"uniform: expected low < high, found {self.low}, {self.high}")
+        return self
+
+    def draw(self, rng, base):
+        if self.dist == "normal":
+            centre = self.mean if self.mean is not None else base
+            std = self.std if self.std is not None else self.rel_std * abs(centre)
+            return rng.normal(centre, std)
+        if self.rel is not None:
+            return rng.uniform(base * (1 - self.rel), base * (1 + self.rel))
+        return rng.uniform(self.low, self.high)
+
+
+class PerturbSpec(BaseModel):
+    """``perturb: {samples: N, params: {dotted.key: distribution}}``: N seeded draws, each a
+    group of runs; the draw's seed (from the study ``seed``) is stored in the ``seed`` column."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    samples: int = Field(ge=1, le=100_000)
+    params: dict[str, Distribution] = Field(min_length=1)
 
 
 class SelectSpec(BaseModel):
@@ -55,6 +101,8 @@ class _RunStudy(BaseModel):
     sweep: dict[str, Any] = Field(default_factory=dict, description="dotted key -> values (rths.sweep)")
     save_histories: StrictBool = False
     select: Optional["SelectSpec"] = Field(None, description="after the runs, pick the sweep point minimising a metric")
+    seed: int = Field(0, ge=0, description="study seed: every random draw of the study derives from it")
+    perturb: Optional[PerturbSpec] = None
 
     @field_validator("controllers")
     @classmethod
@@ -73,8 +121,27 @@ class _RunStudy(BaseModel):
 
     @property
     def axes(self):
-        """The sweep's dotted keys: one results column each."""
-        return sweep_keys(self.sweep)
+        """The sweep's (and perturbation's) dotted keys: one results column each."""
+        return [k for keys, _ in self.groups() for k in keys]
+
+    def groups(self):
+        """The sweep groups, plus the perturbation's draws as one more group."""
+        groups = sweep_groups(self.sweep)
+        if self.perturb is not None:
+            base = {k: _dotted_value(self, k) for k in self.perturb.params}
+            groups.append(perturbation_group(self.perturb, base, self.seed))
+        return groups
+
+    @model_validator(mode="after")
+    def _perturbed_keys_are_numbers(self):
+        if self.perturb is not None:
+            for key in self.perturb.params:
+                if key.split(".")[0] in ("study", "sweep", "perturb", "seed", "select"):
+                    raise ValueError(f"perturb.params.{key}: cannot perturb {key.split('.')[0]!r}")
+                value = _dotted_value(self, key)
+                if not isinstance(value, (int, float)) or isinstance(value, bool):
+                    raise ValueError(f"perturb.params.{key}: expected a numeric parameter, found {value!r}")
+        return self
 
     @model_validator(mode="after")
     def _select_needs_sweep(self):
@@ -84,6 +151,21 @@ class _RunStudy(BaseModel):
             if self.select.controller is not None and self.select.controller not in self.controllers:
                 raise ValueError(f"select.controller: no controller named {self.select.controller!r}")
         return self
+
+
+def _dotted_value(model, key):
+    """The value at a dotted key of a validated config (attributes and mapping entries)."""
+    node = model
+    for part in key.split("."):
+        if isinstance(node, dict):
+            if part not in node:
+                return None
+            node = node[part]
+        else:
+            if not hasattr(node, part):
+                return None
+            node = getattr(node, part)
+    return node
 
 
 def _check_names(mapping):
@@ -662,13 +744,16 @@ def _cases(cfg, base_dir: Path, digests: dict):
 def expand_runs(config: StudyConfig, raw: dict, lines: dict, source: str, base_dir: Path, refs=None):
     """Every (sweep point, signal, controller) as a run dict; duplicates (same run_id) once."""
     axes = config.axes
+    groups = config.groups()
     runs, seen, issues, digests = [], set(), [], {}
-    for pairs in sweep_points(config.sweep):
+    for combo in itertools.product(*[rows for _, rows in groups]):
+        pairs = [(k, v) for (keys, _), row in zip(groups, combo) for k, v in zip(keys, row)]
         point = [v for _, v in pairs]
         if axes:
             raw_c = copy.deepcopy(raw)
             for key, value in pairs:
-                set_dotted(raw_c, key, value)
+                if key != SEED_KEY:
+                    set_dotted(raw_c, key, value)
             _fill_controller_types(raw_c)
             ref_issues = _resolve_identified(raw_c, lines, source, base_dir, refs)
             if ref_issues:
@@ -685,6 +770,7 @@ def expand_runs(config: StudyConfig, raw: dict, lines: dict, source: str, base_d
         for case_name, case_params, case_cols in _cases(cfg, base_dir, digests):
             for ctrl_name, ctrl in cfg.controllers.items():
                 params = {
+                    **({"seed": dict(pairs)[SEED_KEY]} if config.perturb is not None else {}),
                     "sample_rate_hz": cfg.sample_rate_hz,
                     "substeps": cfg.substeps,
                     "plant": cfg.plant.model_dump(mode="json"),

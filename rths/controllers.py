@@ -34,14 +34,23 @@ class ImController(_Frozen):
 class AemAcController(ImController):
     type: Literal["aem_ac"]
     q: int = Field(4, ge=2, le=5, description="additive-error FIR parameter count")
-    x0: Optional[list[float]] = Field(None, description="initial estimate (length q); default zeros")
+    x0: Optional[Union[list[float], Literal["paper_eq24"]]] = Field(
+        None, description="initial estimate (length q); default zeros; paper_eq24 is eq. 24's vector (q = 4)"
+    )
     P0: Union[float, list[float]] = Field(1.0, description="initial covariance: scalar * I, or its diagonal")
     R: float = Field(1e-4, gt=0, description="measurement-noise variance [m^2]")
     regressor: Literal["ahead", "causal"] = "ahead"
+    # eq. 23: B_f = Q_f B_0, the parameter study of Sec. 3.4.1
+    qf_x0: float = Field(1.0, ge=0, description="Q_f factor on x0 (eq. 23)")
+    qf_P0: float = Field(1.0, gt=0, description="Q_f factor on P0 (eq. 23)")
+    qf_R: float = Field(1.0, gt=0, description="Q_f factor on R (eq. 23)")
 
     @model_validator(mode="after")
     def _lengths(self):
-        if self.x0 is not None and len(self.x0) != self.q:
+        if self.x0 == "paper_eq24":
+            if self.q != 4:
+                raise ValueError(f"x0: paper_eq24 has 4 values, expected q = 4, found q = {self.q}")
+        elif self.x0 is not None and len(self.x0) != self.q:
             raise ValueError(f"x0: expected {self.q} values (q), found {len(self.x0)}")
         if isinstance(self.P0, list):
             if len(self.P0) != self.q:
@@ -101,6 +110,9 @@ ControllerSpec = Annotated[
     Field(discriminator="type"),
 ]
 
+# paper eq. 24: the x0 of the Sec. 3.4.1 study (signals in metres)
+PAPER_EQ24_X0 = [-0.0178, 0.0169, -0.0035, 0.0048]
+
 CODES = {"none": K.CTRL_NONE, "im": K.CTRL_IM, "aem_ac": K.CTRL_AEM_AC, "proposed": K.CTRL_PROPOSED,
          "pe": K.CTRL_PE, "kf_adc": K.CTRL_KFADC}
 CONTROLLER_TYPES = tuple(CODES)
@@ -146,9 +158,13 @@ def build_controller(spec, fs: float, n_ticks: int):
     R, regressor, kp, ki, istep = 1.0, K.REGRESSOR_AHEAD, 0.0, 0.0, 1.0
     if isinstance(spec, AemAcController):
         if spec.x0 is not None:
-            xhat[:] = spec.x0
+            xhat[:] = PAPER_EQ24_X0 if spec.x0 == "paper_eq24" else spec.x0
         P = np.diag(np.asarray(spec.P0, float)) if isinstance(spec.P0, list) else spec.P0 * np.eye(q)
         R = spec.R
+        # eq. 23 (the factors are 1 unless a study sweeps them)
+        xhat *= spec.qf_x0
+        P = P * spec.qf_P0
+        R = R * spec.qf_R
         regressor = K.REGRESSOR_CAUSAL if spec.regressor == "causal" else K.REGRESSOR_AHEAD
     if isinstance(spec, KfAdcController):
         xhat[:] = spec.theta0

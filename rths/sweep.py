@@ -73,3 +73,33 @@ def sweep_points(sweep: dict):
     groups = sweep_groups(sweep)
     for combo in itertools.product(*[rows for _, rows in groups]):
         yield [(k, v) for (keys, _), row in zip(groups, combo) for k, v in zip(keys, row)]
+
+
+# --------------------------------------------------------------------------------------------
+# seeded random perturbation
+
+SEED_KEY = "seed"
+
+
+def run_seeds(study_seed: int, samples: int):
+    """One seed per sample, derived from the study seed (numpy SeedSequence.spawn)."""
+    import numpy as np
+
+    return [int(child.generate_state(1, dtype=np.uint32)[0])
+            for child in np.random.SeedSequence(int(study_seed)).spawn(samples)]
+
+
+def perturbation_group(perturb, base_values: dict, study_seed: int):
+    """(keys, rows): ``perturb.samples`` draws of every perturbed key, plus each draw's seed.
+
+    ``base_values`` maps each key to its configured value (the centre of a relative spread).
+    """
+    import numpy as np
+
+    keys = list(perturb.params)
+    rows = []
+    for seed in run_seeds(study_seed, perturb.samples):
+        rng = np.random.default_rng(seed)
+        row = [float(perturb.params[k].draw(rng, base_values[k])) for k in keys]
+        rows.append((*row, seed))
+    return [*keys, SEED_KEY], rows

@@ -247,8 +247,11 @@ def naive_tracking(d, fs, n_sub, plant_params, controller_spec, ns=None, ag=None
     q = spec.q if kind in ("aem_ac", "proposed", "kf_adc") else 0
     xhat_hist = np.zeros((N, q))
     if q and kind != "kf_adc":
-        xhat = np.zeros(q) if spec.x0 is None else np.array(spec.x0, float)
+        eq24 = [-0.0178, 0.0169, -0.0035, 0.0048]  # paper eq. 24
+        xhat = np.zeros(q) if spec.x0 is None else np.array(eq24 if spec.x0 == "paper_eq24" else spec.x0, float)
         P = np.diag(np.array(spec.P0, float)) if isinstance(spec.P0, list) else spec.P0 * np.eye(q)
+        # eq. 23: B_f = Q_f B_0
+        xhat, P, R_kf = spec.qf_x0 * xhat, spec.qf_P0 * P, spec.qf_R * spec.R
         S = 0.0
 
     def past_commands(first):
@@ -288,7 +291,7 @@ def naive_tracking(d, fs, n_sub, plant_params, controller_spec, ns=None, ag=None
         else:
             de = y - nominal.output()
             if spec.regressor == "causal":
-                xhat, P, _ = kf_update_naive(xhat, P, past_commands(k - 1), de, spec.R)
+                xhat, P, _ = kf_update_naive(xhat, P, past_commands(k - 1), de, R_kf)
             dff[k] = im_naive(d, k, c, L, fs)
             r[k] = -im_naive(dff, k, c, L, fs)
             da[k] = sum(xhat[j] * (r[k - j] if k - j >= 0 else 0.0) for j in range(q))
@@ -304,7 +307,7 @@ def naive_tracking(d, fs, n_sub, plant_params, controller_spec, ns=None, ag=None
         if kind in ("aem_ac", "proposed"):
             nominal.advance(u)
             if spec.regressor == "ahead":
-                xhat, P, _ = kf_update_naive(xhat, P, past_commands(k), de, spec.R)
+                xhat, P, _ = kf_update_naive(xhat, P, past_commands(k), de, R_kf)
             xhat_hist[k] = xhat
         # 4. hold d^c_k over [t_k, t_k+1) while the plant is integrated
         s = rk4_tick(s, u, n_sub, dt, pl)

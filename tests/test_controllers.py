@@ -37,6 +37,7 @@ CONTROLLERS = {
        for q in (2, 3, 4, 5) for reg in ("ahead", "causal")},
     "aem-q4-x0-P0diag-R": {"type": "aem_ac", "x0": [0.01, -0.02, 0.0, 0.01], "P0": [1.0, 2.0, 0.5, 1.0], "R": 1e-5},
     "proposed-dt": {"type": "proposed"},
+    "proposed-qf-eq24": {"type": "proposed", "x0": "paper_eq24", "qf_x0": 14.0, "qf_P0": 0.7, "qf_R": 25.0},
     "proposed-raw-exp": {"type": "proposed", "integral": "raw", "kp": 1.0, "ki": 0.1, "spacing": 5},
     "proposed-dt-causal-L5-im3": {"type": "proposed", "regressor": "causal", "spacing": 5,
                                   "nominal": {"paper_table4": 3}},
