@@ -242,6 +242,12 @@ def version():
     typer.echo(__version__)
 
 
+# commands that live in their own modules
+from .commands import check as _check  # noqa: E402
+
+_check.register(app)
+
+
 def main():  # pragma: no cover
     app()
 

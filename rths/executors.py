@@ -32,12 +32,22 @@ def run_serial(todo, base_dir, histories_dir):
         yield execute_batch([run], base_dir, histories_dir)
 
 
-def run_processes(todo, base_dir, histories_dir, jobs):
-    # spawn, not fork: numba's threading layer is not fork-safe
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
+def process_pool(jobs):
+    """A pool of ``jobs`` worker processes; spawn, not fork: numba's threading layer is not fork-safe."""
+    return ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"))
+
+
+def run_processes(todo, base_dir, histories_dir, jobs, pool=None):
+    """In a process pool: a new one for this call, or ``pool`` (kept open, e.g. across studies)."""
+    own = pool is None
+    pool = process_pool(jobs) if own else pool
+    try:
         futures = [pool.submit(execute_batch, b, base_dir, histories_dir) for b in batches(todo, jobs)]
         for fut in as_completed(futures):
             yield fut.result()
+    finally:
+        if own:
+            pool.shutdown()
 
 
 def run_dask(todo, base_dir, histories_dir, scheduler=None, local_workers=None):

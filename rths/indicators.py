@@ -13,6 +13,8 @@ from typing import Literal, Optional
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from .kernels.correlation import lag_products
+
 PROFILES = ("seed", "silva2020")
 
 
@@ -50,10 +52,20 @@ def delay_samples(d, dm, max_lag, nonnegative=False, coefficient=False):
 
     Ties go to the smallest |h| (then the negative one): a flat correlation reports 0.
     """
-    d = np.asarray(d, float)
-    dm = np.asarray(dm, float)
+    d = np.ascontiguousarray(d, dtype=np.float64)
+    dm = np.ascontiguousarray(dm, dtype=np.float64)
     n = len(d)
     max_lag = min(int(max_lag), n - 2)
+    if not coefficient:
+        # the seed profile: every lagged product sum in one kernel call
+        sums = np.empty(2 * max_lag + 1)
+        lag_products(d, dm, max_lag, sums)
+        order = sorted(range(0 if nonnegative else -max_lag, max_lag + 1), key=lambda h: (abs(h), h))
+        best_h, best = 0, -np.inf
+        for h in order:
+            if sums[h + max_lag] > best:
+                best, best_h = sums[h + max_lag], h
+        return best_h
     lags = range(0 if nonnegative else -max_lag, max_lag + 1)
     best_h, best = 0, -np.inf
     for h in sorted(lags, key=lambda h: (abs(h), h)):

@@ -5,6 +5,7 @@ is ``u = sum_j c_j t^(j)`` with ``c_j = a_j / b0`` (a_n = 1), applied in discret
 causal backward differences of spacing ``L`` ticks.
 """
 
+from functools import lru_cache
 from math import comb
 from typing import Annotated, Literal, Union
 
@@ -106,7 +107,16 @@ def im_weights(c, fs, L):
 
 
 def zoh_state_space(num, den, fs):
-    """ZOH discretisation of G0 at ``fs``: (A_n, B_n, C_n) with ``d0_k = C_n z_k`` (spec 3.2)."""
+    """ZOH discretisation of G0 at ``fs``: (A_n, B_n, C_n) with ``d0_k = C_n z_k`` (spec 3.2).
+
+    Returns fresh copies; the discretisation itself is cached (a sweep discretises the same
+    model for every run, and the matrix exponential costs more than a short run's kernel).
+    """
+    return tuple(a.copy() for a in _zoh_cached(tuple(map(float, num)), tuple(map(float, den)), float(fs)))
+
+
+@lru_cache(maxsize=256)
+def _zoh_cached(num, den, fs):
     A, B, C, D = sps.tf2ss(num, den)
     Ad, Bd, Cd, Dd, _ = sps.cont2discrete((A, B, C, D), 1.0 / fs, method="zoh")
     if abs(float(np.ravel(Dd)[0])) > 0:

@@ -36,6 +36,8 @@ from .vrths import global_indicator_names, global_indicators
 from .simulate import simulate_tracking
 
 INDICATOR_COLUMNS = ["j1_delay_ms", "j2_nrms_pct", "j3_peak_pct", "ate_max_mm", "ate_mean_mm"]
+# timings: measurements of an execution, the only columns that differ between identical runs
+MEASUREMENT_COLUMNS = ("wall_s", "kernel_s", "indicators_s")
 _SIGNAL = TypeAdapter(SignalSpec)
 _CONTROLLER = TypeAdapter(ControllerSpec)
 _RECORD = TypeAdapter(RecordSpec)
@@ -129,6 +131,7 @@ def execute_run(run: dict, base_dir: str, histories_dir: str | None) -> dict:
         fs = p["sample_rate_hz"]
         res = _simulate(p, Path(base_dir), row)
         row["kernel_s"] = res.kernel_s
+        t_ind = perf_counter()
         settings = IndicatorSettings.model_validate(p["indicators"])
         vrths = hasattr(res, "ns_floors")
         if vrths:
@@ -139,6 +142,7 @@ def execute_run(run: dict, base_dir: str, histories_dir: str | None) -> dict:
             row.update(tracking_indicators(res.d, res.dm, fs, settings))
             if vrths:
                 row.update(global_indicators(res.ref_floors, res.ns_floors, fs, settings))
+        row["indicators_s"] = perf_counter() - t_ind
         if histories_dir is not None:
             sink = pa.BufferOutputStream()
             pq.write_table(_history_table(res, res.xhat.shape[1]), sink)
@@ -181,7 +185,7 @@ def results_table(study, rows: list[dict]) -> pa.Table:
     case = ["record", "pga_g"] if getattr(study.config, "vrths", None) is not None else []
     base = ["run_id", "study", "signal", *case, "controller", "status", *INDICATOR_COLUMNS, *extra]
     axes = study.config.axes
-    tail = ["fail_time_s", "message", "wall_s", "kernel_s"]
+    tail = ["fail_time_s", "message", *MEASUREMENT_COLUMNS]
     cols = {}
     for c in base:
         vals = [r.get(c) for r in rows]
@@ -226,16 +230,20 @@ def summarize(df: pd.DataFrame, axes) -> pd.DataFrame:
 
     metrics = [c for c in df.columns if re.match(r"^(j\d+_|ate_)", c)]
     keys = ["controller", *[a for a in axes if a in df.columns]]
-    rows = []
-    for group, part in df.groupby(keys, sort=False, dropna=False):
-        group = group if isinstance(group, tuple) else (group,)
-        ok = part[part["status"] == "ok"]
-        row = dict(zip(keys, group), n_runs=len(part), n_ok=len(ok))
-        for m in metrics:
-            row[f"{m}_mean"] = float(ok[m].mean()) if len(ok) else np.nan
-            row[f"{m}_std"] = float(ok[m].std(ddof=1)) if len(ok) > 1 else np.nan
-        rows.append(row)
-    return pd.DataFrame(rows)
+    # one pass of groupby instead of a Python loop over groups (a sweep has thousands)
+    frame = df[keys + metrics].copy()
+    frame["_ok"] = (df["status"] == "ok").to_numpy()
+    for m in metrics:
+        frame[m] = frame[m].where(frame["_ok"])
+    grouped = frame.groupby(keys, sort=False, dropna=False)
+    out = grouped.size().rename("n_runs").to_frame()
+    out["n_ok"] = grouped["_ok"].sum().astype(int)
+    means = grouped[metrics].mean()
+    stds = grouped[metrics].std(ddof=1)
+    for m in metrics:
+        out[f"{m}_mean"] = means[m]
+        out[f"{m}_std"] = stds[m]
+    return out.reset_index()
 
 
 def select_point(summary: pd.DataFrame, select, axes) -> dict:
@@ -250,7 +258,7 @@ def select_point(summary: pd.DataFrame, select, axes) -> dict:
 
 
 def run_study(study, out_dir="results", jobs: int = 1, progress=None, executor: str = "auto",
-              scheduler: str | None = None, local_workers: int | None = None):
+              scheduler: str | None = None, local_workers: int | None = None, pool=None):
     """Run every missing run of ``study``; write and return the indicator table (pandas).
 
     Parameters
@@ -261,6 +269,7 @@ def run_study(study, out_dir="results", jobs: int = 1, progress=None, executor: 
     progress : optional callable ``progress(done, total, row)`` called as runs finish.
     executor : ``auto``, ``serial``, ``processes`` or ``dask`` (see :mod:`rths.executors`).
     scheduler, local_workers : the Dask cluster (an address, or a LocalCluster size).
+    pool : an open process pool to use (``executor="processes"``), e.g. shared by several studies.
     """
     root = Path(out_dir) / study.name
     runs_dir = root / "runs"
@@ -279,7 +288,7 @@ def run_study(study, out_dir="results", jobs: int = 1, progress=None, executor: 
     if executor == "serial":
         finished = run_serial(todo, base_dir, hist_dir)
     elif executor == "processes":
-        finished = run_processes(todo, base_dir, hist_dir, jobs)
+        finished = run_processes(todo, base_dir, hist_dir, jobs, pool)
     elif executor == "dask":
         finished = run_dask(todo, base_dir, hist_dir, scheduler, local_workers)
     else:

@@ -10,6 +10,7 @@ import pytest
 from typer.testing import CliRunner
 
 from rths import runner as runner_mod
+from rths.runner import MEASUREMENT_COLUMNS
 from rths.cli import app
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -175,7 +176,7 @@ def test_interrupted_sweep_computes_only_missing_runs(tmp_path, monkeypatch):
     assert invoke("run", cfg, "--out", out, "-q").exit_code == 0
     assert sorted(calls) == sorted(f.stem for f in lost)
     again = pd.read_parquet(out / "small" / "indicators.parquet")
-    cols = [c for c in full.columns if c not in ("wall_s", "kernel_s")]
+    cols = [c for c in full.columns if c not in MEASUREMENT_COLUMNS]
     pd.testing.assert_frame_equal(full[cols], again[cols])
 
 
@@ -186,7 +187,7 @@ def test_jobs_1_and_2_give_identical_tables(tmp_path):
     assert res.exit_code == 0, res.output
     a = pd.read_parquet(tmp_path / "j1" / "small" / "indicators.parquet")
     b = pd.read_parquet(tmp_path / "j2" / "small" / "indicators.parquet")
-    cols = [c for c in a.columns if c not in ("wall_s", "kernel_s")]  # timings are measurements
+    cols = [c for c in a.columns if c not in MEASUREMENT_COLUMNS]  # timings are measurements
     pd.testing.assert_frame_equal(a[cols], b[cols], check_exact=True)
 
 

@@ -17,11 +17,12 @@ from typer.testing import CliRunner
 from rths import runner as runner_mod
 from rths.cli import app
 from rths.config import load_study
+from rths.runner import MEASUREMENT_COLUMNS
 
 ROOT = Path(__file__).resolve().parents[1]
 GM = ROOT.parent / "shared" / "ground-motions"
 cli = CliRunner()
-MEASURED = ("wall_s", "kernel_s")  # timings differ between executions; every other column must not
+MEASURED = MEASUREMENT_COLUMNS  # timings differ between executions; every other column must not
 
 SWEEP = """\
 study: scale

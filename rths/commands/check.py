@@ -1,0 +1,757 @@
+"""``rths check``: compare a results folder with a stored baseline (the regression check).
+
+``rths check RESULTS_DIR --baseline BASELINE_DIR [--rtol X] [--atol X] [--tol COL=RTOL[,ATOL]]
+[--update]``
+
+Folders
+    RESULTS_DIR and BASELINE_DIR are each a *study folder* (it holds ``indicators.parquet``) or a
+    *root* (its sub-folders are study folders, as ``rths run --out DIR`` writes them). Two roots:
+    every study of either is compared, pairing studies by folder name; a study in only one of
+    them makes all its runs new (results only) or missing (baseline only). A study folder
+    against a root: only that study is compared, with the root's folder of the same name. Two
+    study folders: compared with each other whatever their names.
+
+Matching runs (on their parameters)
+    1. ``run_id`` (the hash of a run's resolved parameters) is the key: the same id on both
+       sides is the same run, even if its signal or controller was renamed (reported as a note).
+    2. The runs left over on each side are paired on their *identifying columns*: every column
+       that is not an indicator (``j<N>_...``, ``ate_...``) and not a status or measurement
+       column (``run_id``, ``status``, ``fail_time_s``, ``message``, ``wall_s``, ``kernel_s``),
+       i.e. study, signal, record, pga_g, controller and the sweep-axis columns. Such a pair is
+       the same case run with other parameters: it fails as ``parameters changed`` (one failed
+       run), naming the parameters that differ (from both sides' ``runs/<run_id>.json``). If
+       both JSON files exist and the parameters are equal (only the hash changed), the pair is
+       compared as a matched run instead.
+    3. What is still unpaired is ``new`` (results only) or ``missing`` (baseline only); each
+       fails.
+
+Comparing a matched run
+    Every indicator column (``j<N>_...`` and ``ate_...``, from either side) with
+    ``|result - baseline| <= atol + rtol * |baseline|``. Defaults: ``j1_delay_ms`` within one
+    controller sample, ``atol = 1000 / f_s`` ms, ``rtol = 0`` (f_s from the run's
+    ``runs/<run_id>.json`` params ``sample_rate_hz``, else the Parquet metadata ``rths.config``,
+    else 1024 Hz); every other indicator :data:`DEFAULT_RTOL` and :data:`DEFAULT_ATOL`.
+    ``--rtol``/``--atol`` replace those for all columns but J1; ``--tol PATTERN=RTOL[,ATOL]``
+    (repeatable, shell-style pattern, last match wins) sets a column's own, J1 included. NaN
+    equals NaN; NaN against a number (either way) fails. A run passes when every indicator is
+    within its tolerance and its ``status`` equals the baseline's (so a run that diverges in both
+    passes; a baseline run that is not ok is listed as a note).
+
+Output: a rich table of the worst failed runs (largest deviation / tolerance first; structural
+failures, i.e. status, NaN, changed, new, missing, count as infinite), at most
+:data:`MAX_OFFENDERS`, then exactly one closing line ``N passed, M failed`` (N, M: runs). Exit
+0 when M == 0, 1 otherwise, 2 on bad input (a missing folder, no ``indicators.parquet``, an
+unreadable Parquet file, a bad ``--tol``), naming the path.
+
+``--update`` copies the results' ``indicators.parquet``, ``summary.parquet`` and the
+``runs/<run_id>.json`` of their rows into the baseline (``BASELINE_DIR/<study>/`` for a root, or
+BASELINE_DIR itself when it is a study folder), removes run files of runs no longer in the
+table, prints what it wrote and exits 0. Baseline studies absent from the results are kept.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import json
+import math
+import os
+import re
+import shutil
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from ..runner import MEASUREMENT_COLUMNS
+
+DEFAULT_RTOL = 1e-6
+"""Relative tolerance of every indicator but J1."""
+DEFAULT_ATOL = 1e-9
+"""Absolute tolerance of every indicator but J1 (in the column's unit)."""
+DEFAULT_SAMPLE_RATE_HZ = 1024.0
+"""f_s for J1's one-sample tolerance when neither the run file nor the metadata gives one."""
+J1_COLUMN = "j1_delay_ms"
+J1_SAMPLES = 1.0
+"""J1's default tolerance in controller samples (atol = J1_SAMPLES * 1000 / f_s ms)."""
+MAX_OFFENDERS = 20
+SLACK = 1e-9
+"""Relative slack on every bound: a J1 shift of exactly one sample is not failed by rounding."""
+
+INDICATOR_PATTERN = re.compile(r"^(j\d+_|ate_)")
+NON_IDENTIFYING = frozenset({"run_id", "status", "fail_time_s", "message", "traceback", *MEASUREMENT_COLUMNS})
+CLOSING_LINE = re.compile(r"^(\d+) passed, (\d+) failed$")
+
+# run outcomes; all but "pass" fail
+PASS, TOLERANCE, NAN, STATUS, CHANGED, NEW, MISSING = "pass", "tolerance", "nan", "status", "changed", "new", "missing"
+_PROBLEM = {TOLERANCE: "outside tolerance", NAN: "NaN mismatch", STATUS: "status changed",
+            CHANGED: "parameters changed", NEW: "new", MISSING: "missing"}
+_RANK = {STATUS: 0, NAN: 1, CHANGED: 2, MISSING: 3, NEW: 4, TOLERANCE: 5, PASS: 6}
+
+
+class CheckInputError(Exception):
+    """Bad input (exit 2): ``path`` is the file or folder at fault."""
+
+    def __init__(self, path, message):
+        super().__init__(f"{path}: {message}")
+        self.path = Path(path)
+
+
+@dataclass
+class ColumnOutcome:
+    """One indicator of one run: both values, the tolerance used and the verdict."""
+
+    column: str
+    baseline: float
+    result: float
+    rtol: float
+    atol: float
+    deviation: float  # |result - baseline|; inf for NaN against a number
+    ratio: float  # deviation / (atol + rtol |baseline|); inf for NaN against a number
+    outcome: str  # "ok", TOLERANCE or NAN
+
+    @property
+    def passed(self):
+        return self.outcome == "ok"
+
+
+@dataclass
+class RunOutcome:
+    """One run: matched, changed, new or missing, with its column outcomes."""
+
+    study: str
+    kind: str  # PASS, TOLERANCE, NAN, STATUS, CHANGED, NEW, MISSING
+    run_id: Optional[str]  # the results' id (None: missing)
+    baseline_run_id: Optional[str]  # the baseline's id (None: new)
+    case: dict  # identifying columns (signal, controller, record, pga_g, sweep axes ...)
+    status: Optional[str] = None
+    baseline_status: Optional[str] = None
+    sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ
+    columns: list = field(default_factory=list)  # [ColumnOutcome]
+    details: list = field(default_factory=list)  # [str]: parameter differences, messages
+
+    @property
+    def passed(self):
+        return self.kind == PASS
+
+    @property
+    def failed_columns(self):
+        return [c for c in self.columns if not c.passed]
+
+    @property
+    def worst(self) -> Optional[ColumnOutcome]:
+        cols = self.failed_columns or [c for c in self.columns if c.deviation > 0]
+        return max(cols, key=lambda c: c.ratio) if cols else None
+
+    @property
+    def score(self):
+        """How bad: the largest deviation / tolerance; infinite for a structural failure."""
+        if self.kind in (PASS, TOLERANCE):
+            w = self.worst
+            return w.ratio if w is not None else 0.0
+        return math.inf
+
+    @property
+    def label(self):
+        c = self.case
+        parts = [str(c.get(k)) for k in ("signal", "controller") if c.get(k) is not None]
+        extra = [f"{k}={_fmt_key(v)}" for k, v in c.items()
+                 if k not in ("study", "signal", "controller", "record", "pga_g") and v is not None]
+        return ":".join([self.study, *parts]) + (f" [{', '.join(extra)}]" if extra else "")
+
+
+@dataclass
+class CheckReport:
+    """What :func:`check_results` found: per-run (and per-column) outcomes, and notes."""
+
+    results_dir: Path
+    baseline_dir: Path
+    runs: list  # [RunOutcome], per study: the results' order, then the missing runs
+    studies: list  # [(name, in results, in baseline)]
+    notes: list = field(default_factory=list)
+    rtol: float = DEFAULT_RTOL
+    atol: float = DEFAULT_ATOL
+    tol: dict = field(default_factory=dict)
+
+    @property
+    def passed(self):
+        return sum(r.passed for r in self.runs)
+
+    @property
+    def failed(self):
+        return len(self.runs) - self.passed
+
+    @property
+    def ok(self):
+        return self.failed == 0
+
+    def by_kind(self, kind):
+        return [r for r in self.runs if r.kind == kind]
+
+    def offenders(self, limit: Optional[int] = MAX_OFFENDERS):
+        """Failed runs, worst first (structural failures, then deviation / tolerance)."""
+        order = sorted(((i, r) for i, r in enumerate(self.runs) if not r.passed),
+                       key=lambda ir: (-ir[1].score, _RANK[ir[1].kind], ir[0]))
+        out = [r for _, r in order]
+        return out if limit is None else out[:limit]
+
+    def closing_line(self):
+        return f"{self.passed} passed, {self.failed} failed"
+
+
+# ----------------------------------------------------------------------------------------------
+# reading
+
+
+@dataclass
+class _Study:
+    name: str
+    folder: Path
+    df: object  # pandas DataFrame
+    meta_fs: Optional[float]
+    _params: dict = field(default_factory=dict)
+
+    def params(self, run_id):
+        """The run's resolved parameters from runs/<run_id>.json, or None."""
+        if run_id not in self._params:
+            p = None
+            f = self.folder / "runs" / f"{run_id}.json"
+            try:
+                rec = json.loads(f.read_text())
+                p = rec.get("params") if isinstance(rec, dict) else None
+            except (OSError, ValueError):
+                p = None
+            self._params[run_id] = p if isinstance(p, dict) else None
+        return self._params[run_id]
+
+
+def _discover(path: Path, what: str):
+    """("study", {name: folder}) or ("root", {name: folder}); raises CheckInputError."""
+    path = Path(path)
+    if not path.exists():
+        raise CheckInputError(path, f"{what} folder not found")
+    if not path.is_dir():
+        raise CheckInputError(path, f"{what}: expected a folder (a study folder or a results root)")
+    if (path / "indicators.parquet").exists():
+        return "study", {path.resolve().name: path}
+    subs = {p.name: p for p in sorted(path.iterdir()) if p.is_dir() and (p / "indicators.parquet").exists()}
+    if not subs:
+        raise CheckInputError(path, f"{what}: no indicators.parquet here or in its sub-folders")
+    return "root", subs
+
+
+def _read_study(name: str, folder: Path) -> _Study:
+    import pyarrow.parquet as pq
+
+    f = folder / "indicators.parquet"
+    try:
+        table = pq.read_table(f)
+    except Exception as exc:  # noqa: BLE001 - any reader failure is bad input
+        raise CheckInputError(f, f"unreadable Parquet file ({type(exc).__name__}: {exc})") from None
+    df = table.to_pandas()
+    lacking = [c for c in ("run_id", "status") if c not in df.columns]
+    if lacking:
+        raise CheckInputError(f, f"not an rths indicator table: no column {', '.join(lacking)}")
+    ids = df["run_id"].astype(str)
+    dup = ids[ids.duplicated()]
+    if len(dup):
+        raise CheckInputError(f, f"run_id {dup.iloc[0]} appears more than once")
+    meta_fs = None
+    meta = table.schema.metadata or {}
+    try:
+        cfg = json.loads(meta.get(b"rths.config", b"{}"))
+        if isinstance(cfg, dict) and cfg.get("sample_rate_hz") is not None:
+            meta_fs = float(cfg["sample_rate_hz"])
+    except (ValueError, TypeError):
+        meta_fs = None
+    return _Study(name, folder, df, meta_fs)
+
+
+def _is_missing(v):
+    if v is None:
+        return True
+    try:
+        import pandas as pd
+
+        r = pd.isna(v)
+        return bool(r) if isinstance(r, (bool,)) or getattr(r, "shape", None) == () else False
+    except (TypeError, ValueError):
+        return False
+
+
+def _key_value(v):
+    """A hashable, type-insensitive form of an identifying cell (1 == 1.0; NaN == None)."""
+    import numpy as np
+
+    if _is_missing(v):
+        return None
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    if isinstance(v, (int, float, np.integer, np.floating)):
+        return float(f"{float(v):.12g}")
+    if isinstance(v, np.ndarray):
+        v = v.tolist()
+    if isinstance(v, (list, tuple, dict)):
+        return json.dumps(v, sort_keys=True, default=str)
+    return str(v)
+
+
+def _fmt_key(v):
+    if isinstance(v, float):
+        return f"{v:g}"
+    return str(v)
+
+
+def _float(v):
+    try:
+        return math.nan if _is_missing(v) else float(v)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def _flatten(d, prefix=""):
+    out = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict) and v:
+            out.update(_flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+def _param_diff(base: dict, res: dict):
+    b, r = _flatten(base), _flatten(res)
+    enc = lambda v: json.dumps(v, sort_keys=True, allow_nan=True)  # noqa: E731
+    out = []
+    for k in sorted(set(b) | set(r)):
+        vb, vr = b.get(k, "(absent)"), r.get(k, "(absent)")
+        if enc(vb) != enc(vr):
+            out.append(f"{k}: {enc(vb) if k in b else vb} -> {enc(vr) if k in r else vr}")
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
+# comparing
+
+
+def parse_tol(items) -> dict:
+    """``["j2_nrms_pct=1e-4", "j4*=1e-3,1e-6"]`` -> {pattern: (rtol, atol or None)}; ValueError."""
+    out = {}
+    for item in items or []:
+        if "=" not in item:
+            raise ValueError(f"--tol {item}: expected COLUMN=RTOL[,ATOL]")
+        col, vals = (s.strip() for s in item.split("=", 1))
+        parts = [s.strip() for s in vals.split(",")]
+        if not col or len(parts) not in (1, 2):
+            raise ValueError(f"--tol {item}: expected COLUMN=RTOL[,ATOL]")
+        try:
+            nums = [float(p) for p in parts]
+        except ValueError:
+            raise ValueError(f"--tol {item}: expected numbers, found {vals!r}") from None
+        if any(not (x >= 0) or math.isinf(x) for x in nums):
+            raise ValueError(f"--tol {item}: tolerances must be finite and >= 0")
+        out[col] = (nums[0], nums[1] if len(nums) == 2 else None)
+    return out
+
+
+def column_tolerance(column, sample_rate_hz, rtol=None, atol=None, tol=None):
+    """(rtol, atol) of ``column`` for a run at ``sample_rate_hz``."""
+    if column == J1_COLUMN:
+        r, a = 0.0, J1_SAMPLES * 1000.0 / sample_rate_hz
+    else:
+        r = DEFAULT_RTOL if rtol is None else float(rtol)
+        a = DEFAULT_ATOL if atol is None else float(atol)
+    for pattern, (pr, pa) in (tol or {}).items():
+        if fnmatch.fnmatchcase(column, pattern):
+            r, a = pr, (a if pa is None else pa)
+    return r, a
+
+
+def compare_values(column, baseline, result, rtol, atol) -> ColumnOutcome:
+    b, v = _float(baseline), _float(result)
+    nb, nv = math.isnan(b), math.isnan(v)
+    if nb and nv:
+        return ColumnOutcome(column, b, v, rtol, atol, 0.0, 0.0, "ok")
+    if nb != nv:
+        return ColumnOutcome(column, b, v, rtol, atol, math.inf, math.inf, NAN)
+    dev = 0.0 if b == v else abs(v - b)  # inf == inf is no deviation
+    if math.isnan(dev):
+        dev = math.inf
+    bound = atol + rtol * (abs(b) if math.isfinite(b) else 0.0)
+    ratio = dev / bound if bound > 0 else (0.0 if dev == 0 else math.inf)
+    return ColumnOutcome(column, b, v, rtol, atol, dev, ratio, "ok" if ratio <= 1 + SLACK else TOLERANCE)
+
+
+def _sample_rate(rid, res: Optional[_Study], bid, base: Optional[_Study]):
+    for study, run_id in ((res, rid), (base, bid)):
+        if study is not None and run_id is not None:
+            p = study.params(run_id)
+            if p and p.get("sample_rate_hz"):
+                try:
+                    return float(p["sample_rate_hz"])
+                except (TypeError, ValueError):
+                    pass
+    for study in (res, base):
+        if study is not None and study.meta_fs:
+            return study.meta_fs
+    return DEFAULT_SAMPLE_RATE_HZ
+
+
+def _pair_studies(r_mode, r_map, b_mode, b_map):
+    if r_mode == "study" and b_mode == "study":
+        (rn, rf), = r_map.items()
+        (_, bf), = b_map.items()
+        return [(rn, rf, bf)]
+    if r_mode == "study":
+        (rn, rf), = r_map.items()
+        return [(rn, rf, b_map.get(rn))]
+    if b_mode == "study":
+        (bn, bf), = b_map.items()
+        return [(bn, r_map.get(bn), bf)]
+    names = list(r_map) + [n for n in b_map if n not in r_map]
+    return [(n, r_map.get(n), b_map.get(n)) for n in names]
+
+
+def _compare_study(name, res: Optional[_Study], base: Optional[_Study], rtol, atol, tol, notes):
+    rdf = res.df if res is not None else None
+    bdf = base.df if base is not None else None
+    cols_r = list(rdf.columns) if rdf is not None else []
+    cols_b = list(bdf.columns) if bdf is not None else []
+    all_cols = cols_r + [c for c in cols_b if c not in cols_r]
+    indicators = [c for c in all_cols if INDICATOR_PATTERN.match(c)]
+    ident = [c for c in all_cols if c not in NON_IDENTIFYING and c not in indicators]
+    r_rows = rdf.to_dict("records") if rdf is not None else []
+    b_rows = bdf.to_dict("records") if bdf is not None else []
+    for rows in (r_rows, b_rows):
+        for row in rows:
+            row["run_id"] = str(row["run_id"])
+
+    def case(row):
+        return {c: _key_value(row.get(c)) for c in ident}
+
+    def key(row):
+        return tuple(_key_value(row.get(c)) for c in ident)
+
+    def status(row):
+        s = row.get("status")
+        return None if _is_missing(s) else str(s)
+
+    def compare(r, b, kind_if_ok=PASS):
+        fs = _sample_rate(r["run_id"], res, b["run_id"], base)
+        out = RunOutcome(name, PASS, r["run_id"], b["run_id"], case(r), status(r), status(b), fs)
+        for c in indicators:
+            rt, at = column_tolerance(c, fs, rtol, atol, tol)
+            out.columns.append(compare_values(c, b.get(c), r.get(c), rt, at))
+        failed = out.failed_columns
+        if out.status != out.baseline_status:
+            out.kind = STATUS
+            msg = r.get("message")
+            if not _is_missing(msg) and str(msg):
+                out.details.append(f"result: {msg}")
+            msg = b.get("message")
+            if not _is_missing(msg) and str(msg):
+                out.details.append(f"baseline: {msg}")
+        elif any(c.outcome == NAN for c in failed):
+            out.kind = NAN
+        elif failed:
+            out.kind = TOLERANCE
+        else:
+            out.kind = kind_if_ok
+        return out
+
+    b_by_id = {row["run_id"]: row for row in b_rows}
+    r_ids = {row["run_id"] for row in r_rows}
+    outcomes, r_left = [], []
+    for r in r_rows:
+        b = b_by_id.get(r["run_id"])
+        if b is None:
+            r_left.append(r)
+            continue
+        o = compare(r, b)
+        if key(r) != key(b):
+            diff = [f"{c}: {_fmt_key(case(b)[c])} -> {_fmt_key(case(r)[c])}" for c in ident if case(b)[c] != case(r)[c]]
+            notes.append(f"{name}: run {r['run_id']} has the same parameters under other names ({'; '.join(diff)})")
+        outcomes.append(o)
+    b_left = [b for b in b_rows if b["run_id"] not in r_ids]
+    pool = {}
+    for b in b_left:
+        pool.setdefault(key(b), []).append(b)
+    paired = set()
+    for r in r_left:
+        cands = pool.get(key(r))
+        if not cands:
+            outcomes.append(RunOutcome(name, NEW, r["run_id"], None, case(r), status(r), None,
+                                       _sample_rate(r["run_id"], res, None, None),
+                                       details=["not in the baseline (no run with these parameters or this case)"]))
+            continue
+        b = cands.pop(0)
+        paired.add(b["run_id"])
+        pr, pb = res.params(r["run_id"]), base.params(b["run_id"])
+        if pr is not None and pb is not None and not _param_diff(pb, pr):
+            o = compare(r, b)
+            notes.append(f"{name}: run {r['run_id']} was {b['run_id']} in the baseline (same parameters, other id)")
+            outcomes.append(o)
+            continue
+        o = compare(r, b)
+        o.kind = CHANGED
+        if pr is not None and pb is not None:
+            diff = _param_diff(pb, pr)
+            o.details = [f"was {b['run_id']}: " + "; ".join(diff[:6]) + (f"; ... ({len(diff) - 6} more)" if len(diff) > 6 else "")]
+        else:
+            o.details = [f"was {b['run_id']} (run_id differs; runs/*.json needed to name the parameters)"]
+        outcomes.append(o)
+    for b in b_left:
+        if b["run_id"] in paired:
+            continue
+        outcomes.append(RunOutcome(name, MISSING, None, b["run_id"], case(b), None, status(b),
+                                   _sample_rate(None, None, b["run_id"], base),
+                                   details=["in the baseline, not in the results"]))
+    if base is not None:
+        bad = [b for b in b_rows if status(b) != "ok"]
+        if bad:
+            notes.append(f"{name}: the baseline holds {len(bad)} run{'s' if len(bad) != 1 else ''} that "
+                         f"{'are' if len(bad) != 1 else 'is'} not ok: "
+                         + ", ".join(f"{b['run_id']} ({status(b)})" for b in bad[:5]) + (" ..." if len(bad) > 5 else ""))
+    return outcomes, indicators
+
+
+def check_results(results_dir, baseline_dir, rtol=None, atol=None, tol=None) -> CheckReport:
+    """Compare the results under ``results_dir`` with the baseline under ``baseline_dir``.
+
+    ``rtol``/``atol`` replace :data:`DEFAULT_RTOL`/:data:`DEFAULT_ATOL` for every indicator but
+    J1; ``tol`` maps a column pattern to ``(rtol, atol or None)`` (see :func:`parse_tol`).
+    Raises :class:`CheckInputError` on bad input. See the module docstring for the rules.
+    """
+    results_dir, baseline_dir = Path(results_dir), Path(baseline_dir)
+    tol = dict(tol or {})
+    for name, v in (("rtol", rtol), ("atol", atol)):
+        if v is not None and not (float(v) >= 0 and math.isfinite(float(v))):
+            raise ValueError(f"{name} must be finite and >= 0, found {v}")
+    r_mode, r_map = _discover(results_dir, "results")
+    b_mode, b_map = _discover(baseline_dir, "baseline")
+    report = CheckReport(results_dir, baseline_dir, [], [], rtol=DEFAULT_RTOL if rtol is None else rtol,
+                         atol=DEFAULT_ATOL if atol is None else atol, tol=tol)
+    seen_cols = set()
+    for name, rf, bf in _pair_studies(r_mode, r_map, b_mode, b_map):
+        res = _read_study(name, rf) if rf is not None else None
+        base = _read_study(name, bf) if bf is not None else None
+        report.studies.append((name, res is not None, base is not None))
+        if res is None:
+            report.notes.append(f"study {name}: in the baseline only (all its runs missing)")
+        elif base is None:
+            report.notes.append(f"study {name}: in the results only (all its runs new)")
+        outcomes, cols = _compare_study(name, res, base, rtol, atol, tol, report.notes)
+        report.runs += outcomes
+        seen_cols |= set(cols)
+    for pattern in tol:
+        if not any(fnmatch.fnmatchcase(c, pattern) for c in seen_cols):
+            raise CheckInputError(results_dir, f"--tol {pattern}: matches no indicator column "
+                                               f"(has {', '.join(sorted(seen_cols)) or 'none'})")
+    return report
+
+
+# ----------------------------------------------------------------------------------------------
+# updating
+
+
+def _copy(src: Path, dst: Path):
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    tmp = dst.with_name(f".{dst.name}.tmp")
+    shutil.copyfile(src, tmp)
+    os.replace(tmp, dst)
+
+
+def update_baseline(results_dir, baseline_dir) -> list:
+    """Store the results as the new baseline; returns [(study, folder, files written)].
+
+    ``baseline_dir`` is a study folder (it holds indicators.parquet; the results must then be one
+    study) or a root (``baseline_dir/<study>/`` per results study; created if needed).
+    """
+    results_dir, baseline_dir = Path(results_dir), Path(baseline_dir)
+    r_mode, r_map = _discover(results_dir, "results")
+    studies = {name: _read_study(name, folder) for name, folder in r_map.items()}  # readable?
+    if baseline_dir.exists() and not baseline_dir.is_dir():
+        raise CheckInputError(baseline_dir, "baseline: expected a folder")
+    if (baseline_dir / "indicators.parquet").exists():
+        if len(r_map) != 1:
+            raise CheckInputError(baseline_dir, f"baseline is a study folder but the results hold "
+                                                f"{len(r_map)} studies ({', '.join(r_map)}); give the baseline root")
+        targets = {next(iter(r_map)): baseline_dir}
+    else:
+        targets = {name: baseline_dir / name for name in r_map}
+    written = []
+    for name, dst in targets.items():
+        src = r_map[name]
+        if dst.exists() and dst.resolve() == src.resolve():
+            raise CheckInputError(dst, "results and baseline are the same folder")
+        files = []
+        _copy(src / "indicators.parquet", dst / "indicators.parquet")
+        files.append(dst / "indicators.parquet")
+        if (src / "summary.parquet").is_file():
+            _copy(src / "summary.parquet", dst / "summary.parquet")
+            files.append(dst / "summary.parquet")
+        elif (dst / "summary.parquet").exists():
+            (dst / "summary.parquet").unlink()
+        ids = [str(i) for i in studies[name].df["run_id"]]
+        keep = set()
+        for rid in ids:
+            f = src / "runs" / f"{rid}.json"
+            if f.is_file():
+                _copy(f, dst / "runs" / f.name)
+                files.append(dst / "runs" / f.name)
+                keep.add(f.name)
+        if (dst / "runs").is_dir():
+            for old in (dst / "runs").glob("*.json"):
+                if old.name not in keep:
+                    old.unlink()
+        written.append((name, dst, files))
+    return written
+
+
+# ----------------------------------------------------------------------------------------------
+# command line
+
+
+def _fmt(v):
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "NaN"
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return f"{v:.10g}"
+    return str(v)
+
+
+def _ratio(v):
+    return "-" if v is None else ("inf" if math.isinf(v) else f"{v:.3g}")
+
+
+def _console():
+    from rich.console import Console
+
+    c = Console(highlight=False)
+    if not c.is_terminal:  # CI logs, pipes: do not wrap run ids and column names at 80
+        c = Console(highlight=False, width=max(c.width, 200))
+    return c
+
+
+def print_report(report: CheckReport, console=None, limit=MAX_OFFENDERS):
+    """The worst offenders (rich table), notes, and the closing line ``N passed, M failed``."""
+    from rich.markup import escape
+    from rich.table import Table
+
+    console = console or _console()
+    n_st = len(report.studies)
+    fs = sorted({r.sample_rate_hz for r in report.runs}) or [DEFAULT_SAMPLE_RATE_HZ]
+    j1 = ", ".join(f"{1000 * J1_SAMPLES / f:.4g} ms at {f:g} Hz" for f in fs)
+    console.print(f"{report.results_dir} against baseline {report.baseline_dir}: {len(report.runs)} runs in "
+                  f"{n_st} stud{'ies' if n_st != 1 else 'y'}; tolerances: {J1_COLUMN} one sample ({j1}), other "
+                  f"indicators rtol {report.rtol:g}, atol {report.atol:g}"
+                  + (", " + ", ".join(f"{k} rtol {r:g}" + (f" atol {a:g}" if a is not None else "")
+                                      for k, (r, a) in report.tol.items()) if report.tol else ""),
+                  markup=False)
+    for note in report.notes:
+        console.print(f"note: {note}", markup=False)
+    bad = report.offenders(limit=None)
+    if bad:
+        table = Table(title=f"worst offenders ({min(len(bad), limit)} of {len(bad)} failed runs)")
+        for col, kw in (("#", {"justify": "right"}), ("run_id", {"no_wrap": True}), ("run", {}),
+                        ("problem", {"no_wrap": True}), ("column", {"no_wrap": True}),
+                        ("baseline", {"justify": "right", "no_wrap": True}),
+                        ("result", {"justify": "right", "no_wrap": True}),
+                        ("dev/tol", {"justify": "right", "no_wrap": True}), ("detail", {})):
+            table.add_column(col, **kw)
+        for i, r in enumerate(bad[:limit], 1):
+            w = r.worst
+            if r.kind == STATUS:
+                col, vb, vr, ratio = "status", r.baseline_status, r.status, "-"
+            elif w is not None and r.kind in (TOLERANCE, NAN, CHANGED):
+                col, vb, vr, ratio = w.column, _fmt(w.baseline), _fmt(w.result), _ratio(w.ratio)
+            else:
+                col, vb, vr, ratio = "-", "-", "-", "-"
+            details = list(r.details)
+            others = [c for c in r.failed_columns if w is None or c.column != w.column]
+            if others and r.kind == CHANGED:
+                details.append(f"{len(others)} more indicator{'s' if len(others) != 1 else ''} differ")
+            elif others and r.kind != STATUS:
+                details.append("also " + ", ".join(f"{c.column} ({_ratio(c.ratio)})" for c in others[:5])
+                               + (" ..." if len(others) > 5 else ""))
+            rid = r.run_id or r.baseline_run_id
+            table.add_row(str(i), rid, escape(r.label), _PROBLEM[r.kind], escape(col), escape(str(vb)), escape(str(vr)),
+                          ratio, escape("; ".join(details)))
+        console.print(table)
+        if len(bad) > limit:
+            console.print(f"... and {len(bad) - limit} more failed runs", markup=False)
+        counts = {}
+        for r in bad:
+            counts[r.kind] = counts.get(r.kind, 0) + 1
+        console.print("failed: " + ", ".join(f"{n} {_PROBLEM[k]}" for k, n in
+                                            sorted(counts.items(), key=lambda kv: _RANK[kv[0]])), markup=False)
+    else:
+        worst = max((r for r in report.runs if r.worst is not None), key=lambda r: r.score, default=None)
+        if worst is not None:
+            console.print(f"largest deviation: {_ratio(worst.score)} of tolerance ({worst.worst.column}, "
+                          f"run {worst.run_id}, {worst.label})", markup=False)
+    typer.echo(report.closing_line())
+
+
+def register(app: typer.Typer):
+    """Add ``check`` to a typer app (the main CLI wires it with ``register(app)``)."""
+
+    @app.command("check")
+    def check(
+        results_dir: Annotated[Path, typer.Argument(help="results: a study folder or a root of study folders",
+                                                    show_default=False)],
+        baseline: Annotated[Path, typer.Option("--baseline", help="baseline: a study folder or a root "
+                                               "(e.g. results/baselines)", show_default=False)],
+        rtol: Annotated[Optional[float], typer.Option("--rtol", help=f"relative tolerance, every indicator "
+                                                      f"but J1 (default {DEFAULT_RTOL:g})", show_default=False)] = None,
+        atol: Annotated[Optional[float], typer.Option("--atol", help=f"absolute tolerance, every indicator "
+                                                      f"but J1 (default {DEFAULT_ATOL:g})", show_default=False)] = None,
+        tol: Annotated[Optional[list[str]], typer.Option("--tol", help="per column: COLUMN=RTOL[,ATOL], COLUMN "
+                                                         "may be a pattern (j4*); repeatable; J1 too")] = None,
+        update: Annotated[bool, typer.Option("--update", help="store the results as the baseline (on purpose) "
+                                             "and exit 0")] = False,
+    ):
+        """Compare results with a stored baseline: exit 0 when every run passes, 1 on a regression, 2 on bad input.
+
+        Runs are matched on their parameters (run_id, then the identifying columns: such a pair is 'parameters changed'); every indicator is compared within its tolerance (J1: one controller sample). The last line is `N passed, M failed`.
+        """
+        if update:
+            try:
+                written = update_baseline(results_dir, baseline)
+            except CheckInputError as exc:
+                typer.echo(str(exc), err=True)
+                raise typer.Exit(code=2) from None
+            console = _console()
+            for name, dst, files in written:
+                runs = sum(1 for f in files if f.parent.name == "runs")
+                names = ", ".join(f.name for f in files if f.parent.name != "runs")
+                console.print(f"wrote {dst}: {names} and {runs} run file{'s' if runs != 1 else ''} (study {name})",
+                              markup=False)
+            typer.echo(f"baseline updated: {len(written)} stud{'ies' if len(written) != 1 else 'y'} -> {baseline}")
+            return
+        for name, v in (("--rtol", rtol), ("--atol", atol)):
+            if v is not None and not (v >= 0 and math.isfinite(v)):
+                typer.echo(f"{name}: expected a finite number >= 0, found {v}", err=True)
+                raise typer.Exit(code=2)
+        try:
+            per_col = parse_tol(tol)
+            report = check_results(results_dir, baseline, rtol, atol, per_col)
+        except (CheckInputError, ValueError) as exc:
+            typer.echo(str(exc), err=True)
+            raise typer.Exit(code=2) from None
+        print_report(report)
+        raise typer.Exit(code=0 if report.ok else 1)
+
+    return check
+
+
+if __name__ == "__main__":  # pragma: no cover - `python -m rths.commands.check RESULTS --baseline B`
+    _app = typer.Typer(add_completion=False)
+    register(_app)
+    sys.exit(_app())

@@ -1,0 +1,30 @@
+"""Lagged cross-correlation for J1 (paper eq. 21): the search over lags dominates the cost of
+the indicators of a long record, so it is a kernel too."""
+
+from numba import njit
+
+
+@njit(cache=True)
+def lag_products(d, dm, max_lag, out):
+    """out[h + max_lag] = sum_k d_k dm_{k+h} over the overlap, for h = -max_lag .. max_lag.
+
+    Four interleaved partial sums (k mod 4) keep the adder pipeline busy; the order of the
+    additions is fixed, so the result is reproducible.
+    """
+    n = d.shape[0]
+    for idx in range(2 * max_lag + 1):
+        h = idx - max_lag
+        k0 = -h if h < 0 else 0
+        k1 = n - h if h > 0 else n
+        s0 = s1 = s2 = s3 = 0.0
+        k = k0
+        while k + 3 < k1:
+            s0 += d[k] * dm[k + h]
+            s1 += d[k + 1] * dm[k + 1 + h]
+            s2 += d[k + 2] * dm[k + 2 + h]
+            s3 += d[k + 3] * dm[k + 3 + h]
+            k += 4
+        while k < k1:
+            s0 += d[k] * dm[k + h]
+            k += 1
+        out[idx] = (s0 + s1) + (s2 + s3)
