@@ -8,15 +8,16 @@ kernels are deterministic and every run is computed on its own.
 """
 
 import math
+import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
 
 
 def execute_batch(runs, base_dir, histories_dir):
     """Rows of a batch of runs (top level, so that process pools and Dask can send it)."""
-    from .runner import execute_run
+    from . import execute
 
-    return [execute_run(run, base_dir, histories_dir) for run in runs]
+    return [execute.execute_run(run, base_dir, histories_dir) for run in runs]
 
 
 def batches(todo, workers, max_batch=64):
@@ -32,8 +33,15 @@ def run_serial(todo, base_dir, histories_dir):
         yield execute_batch([run], base_dir, histories_dir)
 
 
+# one BLAS/OpenMP thread per worker: the workers are the parallelism, and idle OpenBLAS threads
+# spin, taking the cores from the other workers (measured: 2 workers ran slower than 1)
+THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
 def process_pool(jobs):
     """A pool of ``jobs`` worker processes; spawn, not fork: numba's threading layer is not fork-safe."""
+    for var in THREAD_ENV:  # inherited by the spawned workers; a user's own setting is kept
+        os.environ.setdefault(var, "1")
     return ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"))
 
 

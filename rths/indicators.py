@@ -8,6 +8,7 @@ Profiles:
   correlation coefficient over lags 0..max lag only; J2 uses mean-removed standard deviations.
 """
 
+from functools import lru_cache
 from typing import Literal, Optional
 
 import numpy as np
@@ -47,6 +48,12 @@ def window_slice(n, fs, window: Window):
     return slice(i0, i1)
 
 
+@lru_cache(maxsize=64)
+def _lag_order(max_lag, nonnegative):
+    # the tie-break order: smallest |h| first, then the negative lag
+    return tuple(sorted(range(0 if nonnegative else -max_lag, max_lag + 1), key=lambda h: (abs(h), h)))
+
+
 def delay_samples(d, dm, max_lag, nonnegative=False, coefficient=False):
     """Lag h (samples) maximising sum_k d_k dm_{k+h} (or the correlation coefficient).
 
@@ -60,7 +67,7 @@ def delay_samples(d, dm, max_lag, nonnegative=False, coefficient=False):
         # the seed profile: every lagged product sum in one kernel call
         sums = np.empty(2 * max_lag + 1)
         lag_products(d, dm, max_lag, sums)
-        order = sorted(range(0 if nonnegative else -max_lag, max_lag + 1), key=lambda h: (abs(h), h))
+        order = _lag_order(max_lag, nonnegative)
         best_h, best = 0, -np.inf
         for h in order:
             if sums[h + max_lag] > best:

@@ -11,7 +11,7 @@ from typing import Annotated, Literal, Union
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, field_validator, model_validator
-from scipy import signal as sps
+from scipy.linalg import expm
 
 # Paper Table 4, "Nominal model" column: (numerator, denominator), highest power first.
 PAPER_TABLE4 = {
@@ -115,12 +115,33 @@ def zoh_state_space(num, den, fs):
     return tuple(a.copy() for a in _zoh_cached(tuple(map(float, num)), tuple(map(float, den)), float(fs)))
 
 
+def allpole_state_space(num, den):
+    """Controllable canonical form of b0 / (s^n + a_{n-1} s^{n-1} + ... + a0) (as scipy's tf2ss)."""
+    den = np.asarray(den, dtype=np.float64) / den[0]
+    n = len(den) - 1
+    A = np.zeros((n, n))
+    A[0, :] = -den[1:]
+    A[1:, :-1] = np.eye(n - 1)
+    B = np.zeros((n, 1))
+    B[0, 0] = 1.0
+    C = np.zeros((1, n))
+    C[0, -1] = float(num[-1]) / (float(den[0]) if den[0] else 1.0)
+    return A, B, C
+
+
 @lru_cache(maxsize=256)
 def _zoh_cached(num, den, fs):
-    A, B, C, D = sps.tf2ss(num, den)
-    Ad, Bd, Cd, Dd, _ = sps.cont2discrete((A, B, C, D), 1.0 / fs, method="zoh")
-    if abs(float(np.ravel(Dd)[0])) > 0:
-        raise ValueError("nominal model must be strictly proper")
+    # ZOH: the exponential of [[A, B], [0, 0]] dt holds Ad and Bd (scipy's cont2discrete, without
+    # importing scipy.signal into every worker process)
+    if len(num) != 1:
+        raise ValueError("nominal model must be all-pole with a constant numerator")
+    A, B, Cd = allpole_state_space(num, den)
+    n = A.shape[0]
+    M = np.zeros((n + 1, n + 1))
+    M[:n, :n] = A
+    M[:n, n:] = B
+    E = expm((1.0 / fs) * M)
+    Ad, Bd = E[:n, :n], E[:n, n:]
     return (
         np.ascontiguousarray(Ad, dtype=np.float64),
         np.ascontiguousarray(np.ravel(Bd), dtype=np.float64),

@@ -16,7 +16,6 @@ from typing import Literal, Optional
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
-from scipy import signal as sps
 
 from .controllers import ControllerSpec, NoneController, build_controller, n_params
 from .ground_motions import RecordSpec, load_record, resample, scale_by, scale_to_pga
@@ -64,6 +63,8 @@ def frame_recursion(frame: ShearFrame, fs: float, integrator: str = "cdm", ag0: 
         y_prev0 = 0.5 * dt**2 * (-frame.influence * ag0)
         vel = -1
     elif integrator == "zoh":
+        from scipy import signal as sps  # only here: worker processes start faster without it
+
         ss = state_space(frame)
         Ad, Bd, _, _, _ = sps.cont2discrete((ss.A, ss.B, ss.C, ss.D), dt, method="zoh")
         Phi, Psi = Ad, np.zeros_like(Ad)

@@ -26,7 +26,7 @@ kernel time, interleaved round by round with the vRTHS loop of ``scripts/closed_
 (same step order; both builds), whose d^m and NS floor-1 history must equal the kernel's to
 1e-9 m.
 
-usage: python scripts/bench.py [--repeats N] [--quick] [--json PATH]
+usage: python scripts/bench.py [--repeats N] [--quick] [--json PATH] [--sweep-only] [--sweep-runs N]
 """
 
 import argparse
@@ -228,15 +228,101 @@ def max_abs_diff(a, b):
 
 # ---- main ----------------------------------------------------------------------------------
 
+# ---- sweep benchmark: the runner around the kernels ------------------------------------------
+
+SWEEP_RUNS = 200
+SWEEP_YAML = """\
+study: sweep_bench
+signals:
+  chirp: {{type: chirp, f0_hz: 0.1, f1_hz: 10.0, amplitude_m: 0.005, duration_s: {duration}}}
+controllers:
+  proposed: {{}}
+sweep:
+  controllers.proposed.kp: {{start: 0.01, stop: {stop}, step: 0.01}}
+"""
+
+
+def sweep_benchmark(runs=SWEEP_RUNS, duration_s=20.0):
+    """Runner efficiency and the --jobs 2 speed-up on ``runs`` short runs (one invocation).
+
+    * efficiency, serial: time inside the numba kernels of the runs (closed loop, and the J1 lag
+      search) over the wall time of ``run_study``; also the closed loop alone;
+    * speed-up of 2 processes over 1, with a pool started for the study (what ``rths run
+      --jobs 2`` does, spawn and imports included) and with a pool already started (steady state).
+    """
+    from rths.config import load_study
+    from rths.executors import execute_batch, process_pool
+    from rths.runner import run_study
+
+    with tempfile.TemporaryDirectory(prefix="rths-sweep-") as tmp:
+        tmp = Path(tmp)
+        cfg = tmp / "sweep.yaml"
+        cfg.write_text(SWEEP_YAML.format(duration=duration_s, stop=round(0.01 * runs, 2)))
+        study = load_study(cfg)
+        assert len(study.runs) == runs, len(study.runs)
+
+        def timed(out, **kw):
+            t0 = time.perf_counter()
+            df = run_study(study, tmp / out, **kw)
+            return time.perf_counter() - t0, df
+
+        timed("warm", jobs=1, executor="serial")  # compile / load the kernels in this process
+        wall1, df1 = timed("serial", jobs=1, executor="serial")
+        wall2_cold, df2 = timed("jobs2_cold", jobs=2, executor="processes")
+        with process_pool(2) as pool:
+            # start both workers and load their kernels before the clock starts
+            list(pool.map(execute_batch, [study.runs[:1]] * 2, [str(study.base_dir)] * 2, [None] * 2))
+            wall2_warm, df3 = timed("jobs2_warm", jobs=2, executor="processes", pool=pool)
+        cols = [c for c in df1.columns if c not in ("wall_s", "kernel_s", "indicators_s")]
+        identical = df1[cols].equals(df2[cols]) and df1[cols].equals(df3[cols])
+    kernel = float(df1["kernel_s"].sum())
+    kernels = kernel + float(df1["indicators_s"].sum())
+    return {
+        "runs": runs, "duration_s": duration_s, "serial_wall_s": wall1, "kernel_s": kernel,
+        "kernels_incl_indicators_s": kernels, "efficiency": kernels / wall1, "efficiency_closed_loop": kernel / wall1,
+        "jobs2_wall_s": wall2_cold, "speedup_jobs2": wall1 / wall2_cold,
+        "jobs2_warm_pool_wall_s": wall2_warm, "speedup_jobs2_warm_pool": wall1 / wall2_warm,
+        "tables_identical": bool(identical),
+    }
+
+
+def print_sweep(sw):
+    print(f"sweep: {sw['runs']} runs of a {sw['duration_s']:g} s chirp, proposed controller (runner around the kernels)")
+    rows = [
+        ("serial wall time", f"{sw['serial_wall_s']:.2f} s", f"{1e3 * sw['serial_wall_s'] / sw['runs']:.2f} ms per run"),
+        ("efficiency (kernels / wall)", f"{sw['efficiency']:.3f}",
+         f"target >= 0.9; kernels = closed loop {sw['kernel_s']:.2f} s + J1 lag search "
+         f"{sw['kernels_incl_indicators_s'] - sw['kernel_s']:.2f} s"),
+        ("efficiency (closed loop / wall)", f"{sw['efficiency_closed_loop']:.3f}", ""),
+        ("--jobs 2 wall time", f"{sw['jobs2_wall_s']:.2f} s", "a pool started for the study (spawn + imports)"),
+        ("speed-up --jobs 2 / --jobs 1", f"{sw['speedup_jobs2']:.2f}", "target >= 1.8"),
+        ("--jobs 2, pool already started", f"{sw['jobs2_warm_pool_wall_s']:.2f} s",
+         f"speed-up {sw['speedup_jobs2_warm_pool']:.2f}"),
+        ("tables identical (serial, 2 pools)", str(sw["tables_identical"]), ""),
+    ]
+    w0 = max(len(r[0]) for r in rows)
+    w1 = max(len(r[1]) for r in rows)
+    for name, val, note in rows:
+        print(f"  {name:<{w0}}  {val:>{w1}}  {note}")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeats", type=int, default=None, help="best-of-N repeats (default 10, --quick 3)")
     ap.add_argument("--quick", action="store_true", help="3 repeats and a 0.25 s pure-Python twin")
     ap.add_argument("--json", type=Path, default=None, help="also write the figures to this JSON file")
+    ap.add_argument("--sweep-only", action="store_true", help="only the sweep benchmark (runner efficiency, speed-up)")
+    ap.add_argument("--sweep-runs", type=int, default=SWEEP_RUNS, help="runs in the sweep benchmark")
     ap.add_argument("--_child", nargs="+", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args._child:
         return child_cold(args._child[1]) if args._child[0] == "cold" else child_nojit(int(args._child[1]))
+    if args.sweep_only:
+        sw = sweep_benchmark(args.sweep_runs)
+        print_sweep(sw)
+        if args.json:
+            args.json.write_text(json.dumps({"sweep": sw}, indent=2) + "\n")
+        return
 
     repeats = args.repeats or (3 if args.quick else 10)
     twin_ticks = 256 if args.quick else 1024
@@ -433,9 +519,14 @@ def main():
     for name, val, note in vr_rows:
         print(f"  {name:<{w0}}  {val:>{w1}}  {note}")
 
+    sw = sweep_benchmark(args.sweep_runs)
+    print_sweep(sw)
+    fig["sweep"] = sw
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(fig, indent=2) + "\n")
+    if not sw["tables_identical"]:
+        sys.exit("FAIL: the sweep's tables differ between serial and --jobs 2")
     for name, st, ks, diff in (("C", c_status, c_kstop, max_diff), ("C (SLP off)", c2_status, c2_kstop, max_diff2)):
         if st != 0 or ks != n_ticks:
             sys.exit(f"FAIL: {name} yardstick stopped early: status {st} at tick {ks}")

@@ -261,3 +261,17 @@ def test_zoh_matches_matrix_exponential_twin(order, rng):
         z = A @ z + B * 1.0
     _, y_cont = sps.step((num, den), T=np.arange(200) / FS)
     np.testing.assert_allclose(y, y_cont, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("order", [1, 2, 3, 4])
+def test_zoh_state_space_is_scipy_cont2discrete(order):
+    # rths discretises without importing scipy.signal (worker start-up); it must be the same thing
+    from scipy import signal as sps
+
+    num, den = PAPER_TABLE4[order]
+    A, B, C = zoh_state_space(num, den, 1024.0)
+    Ad, Bd, Cd, Dd, _ = sps.cont2discrete(sps.tf2ss(num, den), 1 / 1024.0, method="zoh")
+    np.testing.assert_array_equal(A, Ad)
+    np.testing.assert_array_equal(B, Bd.ravel())
+    np.testing.assert_array_equal(C, Cd.ravel())
+    assert float(Dd.ravel()[0]) == 0.0

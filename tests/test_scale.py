@@ -14,7 +14,7 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from rths import runner as runner_mod
+from rths import execute as execute_mod
 from rths.cli import app
 from rths.config import load_study
 from rths.runner import MEASUREMENT_COLUMNS
@@ -121,14 +121,14 @@ def test_sigkill_at_a_random_moment_then_resume_gives_the_same_table(tmp_path):
 
 def test_a_run_that_raises_leaves_the_others_intact(tmp_path, monkeypatch):
     cfg = write(tmp_path)
-    real = runner_mod._simulate
+    real = execute_mod._simulate
 
     def flaky(p, base_dir, row):
         if row["signal"] == "chirp" and p["controller"]["type"] == "im":
             raise RuntimeError("forced failure")
         return real(p, base_dir, row)
 
-    monkeypatch.setattr(runner_mod, "_simulate", flaky)
+    monkeypatch.setattr(execute_mod, "_simulate", flaky)
     df = run(cfg, tmp_path / "out", "--executor", "serial")
     bad = df[df.status == "error"]
     assert len(bad) == 2 and set(bad.signal) == {"chirp"} and set(bad.controller) == {"im"}

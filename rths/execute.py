@@ -1,0 +1,144 @@
+"""One run, from its resolved parameters to its row: what a worker process executes.
+
+Kept light (no pandas; pyarrow only to write histories) so that worker processes start fast.
+"""
+
+import json
+import os
+import tempfile
+from functools import lru_cache
+import traceback
+from pathlib import Path
+from time import perf_counter
+
+import numpy as np
+from pydantic import TypeAdapter
+
+from .controllers import ControllerSpec
+from .ground_motions import RecordSpec
+from .indicators import IndicatorSettings, tracking_indicators
+from .plant import PlantParams
+from .signals import SignalSpec
+from .simulate import simulate_tracking
+from .vrths import global_indicator_names, global_indicators
+
+INDICATOR_COLUMNS = ["j1_delay_ms", "j2_nrms_pct", "j3_peak_pct", "ate_max_mm", "ate_mean_mm"]
+# timings: measurements of an execution, the only columns that differ between identical runs
+MEASUREMENT_COLUMNS = ("wall_s", "kernel_s", "indicators_s")
+_SIGNAL = TypeAdapter(SignalSpec)
+_CONTROLLER = TypeAdapter(ControllerSpec)
+_RECORD = TypeAdapter(RecordSpec)
+
+
+def atomic_write_bytes(path: Path, data: bytes, durable: bool = True):
+    """Write to a temporary file in the same folder, then rename: readers never see half a file.
+
+    The rename alone survives a killed process; ``durable`` also fsyncs, against a power cut
+    (skipped for the per-run files, where it would cost more than a short run).
+    """
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            if durable:
+                os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _history_table(res, q):
+    import pyarrow as pa
+
+    cols = {"t_s": res.t, "d_m": res.d, "dc_m": res.dc, "dm_m": res.dm, "force_n": res.force,
+            "dff_m": res.dff, "da_m": res.da, "dfb_m": res.dfb}
+    for j in range(q):
+        cols[f"xhat_{j + 1}"] = res.xhat[:, j]
+    if hasattr(res, "ns_floors"):
+        n = len(res.ns_floors)
+        for i in range(res.ns_floors.shape[1]):
+            cols[f"ns_floor{i + 1}_m"] = res.ns_floors[:, i]
+        for i in range(res.ref_floors.shape[1]):
+            cols[f"ref_floor{i + 1}_m"] = res.ref_floors[:n, i]
+        cols["ref_force_n"] = res.ref_force[:n]
+    return pa.table(cols)
+
+
+@lru_cache(maxsize=16)
+def _desired(signal_json, fs, base_dir, plant_json):
+    # a sweep over controller or plant settings tracks the same signal in every run: generate it
+    # once per process (the kernel only reads d in prescribed tracking)
+    sig = _SIGNAL.validate_python(_strip_digests(json.loads(signal_json)))
+    plant = PlantParams.model_validate(json.loads(plant_json))
+    return sig.generate(fs, Path(base_dir), plant)
+
+
+def _strip_digests(obj):
+    if isinstance(obj, dict):
+        return {k: _strip_digests(v) for k, v in obj.items() if k != "sha256"}
+    return obj
+
+
+def _simulate(p: dict, base_dir: Path, row: dict):
+    """The run's result (tracking or vRTHS); fills the case columns of ``row``."""
+    fs = p["sample_rate_hz"]
+    plant = PlantParams.model_validate(p["plant"])
+    ctrl = _CONTROLLER.validate_python(p["controller"])
+    if "signal" in p:
+        d = _desired(json.dumps(p["signal"], sort_keys=True), fs, str(base_dir), json.dumps(p["plant"], sort_keys=True))
+        return simulate_tracking(d, fs, ctrl, plant, p["substeps"])
+    from .ground_motions import G
+    from .structures import build_structure
+    from .vrths import prepare_ground_motion, simulate_vrths
+
+    v = p["vrths"]
+    rec = _RECORD.validate_python(_strip_digests(v["record"]))
+    ag, gm = prepare_ground_motion(rec, base_dir, fs, v["record_name"], pga_g=v.get("pga_g"),
+                                   factor=v.get("factor"), pad_s=v["pad_s"], duration_s=v["duration_s"])
+    row["pga_g"] = gm.pga / G
+    return simulate_vrths(build_structure(v["structure"]), ag, fs, ctrl, plant, p["substeps"], v["integrator"],
+                          v["bound_m"])
+
+
+def execute_run(run: dict, base_dir: str, histories_dir: str | None) -> dict:
+    """Simulate one run and return its row. Never raises: failures become a status."""
+    t0 = perf_counter()
+    row = {"run_id": run["run_id"], "study": run["study"], "signal": run["signal"],
+           "controller": run["controller"], "status": "ok", "message": "", "fail_time_s": np.nan}
+    row.update({k: np.nan for k in INDICATOR_COLUMNS})
+    row.update(run.get("columns", {}))
+    try:
+        p = run["params"]
+        fs = p["sample_rate_hz"]
+        res = _simulate(p, Path(base_dir), row)
+        row["kernel_s"] = res.kernel_s
+        t_ind = perf_counter()
+        settings = IndicatorSettings.model_validate(p["indicators"])
+        vrths = hasattr(res, "ns_floors")
+        if vrths:
+            row.update({k: np.nan for k in global_indicator_names(res.ref_floors.shape[1])})
+        if res.status != "ok":
+            row.update(status=res.status, message=res.reason, fail_time_s=res.fail_time_s)
+        else:
+            row.update(tracking_indicators(res.d, res.dm, fs, settings))
+            if vrths:
+                row.update(global_indicators(res.ref_floors, res.ns_floors, fs, settings))
+        row["indicators_s"] = perf_counter() - t_ind
+        if histories_dir is not None:
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+
+            sink = pa.BufferOutputStream()
+            pq.write_table(_history_table(res, res.xhat.shape[1]), sink)
+            atomic_write_bytes(Path(histories_dir) / f"{run['run_id']}.parquet", sink.getvalue().to_pybytes())
+    except Exception as exc:  # a run that raises is a row, not a crash of the sweep
+        row.update(status="error", message=f"{type(exc).__name__}: {exc}")
+        row["traceback"] = traceback.format_exc(limit=5)
+    row["wall_s"] = perf_counter() - t0
+    return row
+
+
