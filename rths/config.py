@@ -10,7 +10,7 @@ import hashlib
 import itertools
 import json
 from pathlib import Path
-from typing import Any, Literal, Optional
+from typing import Any, Literal, Optional, Union
 
 from pydantic import BaseModel, ConfigDict, Field, StrictBool, ValidationError, field_validator, model_validator
 
@@ -99,7 +99,10 @@ class _RunStudy(BaseModel):
     indicators: IndicatorSettings = IndicatorSettings()
     controllers: dict[str, ControllerSpec] = Field(min_length=1)
     sweep: dict[str, Any] = Field(default_factory=dict, description="dotted key -> values (rths.sweep)")
-    save_histories: StrictBool = False
+    save_histories: Any = Field(
+        False, description="true: every run's time histories; a list: only the runs of these signals "
+                           "or vRTHS cases (e.g. dis1, el_centro@0.4g, or a record name for all its scalings)"
+    )
     select: Optional["SelectSpec"] = Field(None, description="after the runs, pick the sweep point minimising a metric")
     seed: int = Field(0, ge=0, description="study seed: every random draw of the study derives from it")
     perturb: Optional[PerturbSpec] = None
@@ -109,6 +112,13 @@ class _RunStudy(BaseModel):
     def _names(cls, v):
         _check_names(v)
         return v
+
+    @field_validator("save_histories")
+    @classmethod
+    def _histories(cls, v):
+        if isinstance(v, bool) or (isinstance(v, list) and all(isinstance(x, str) for x in v)):
+            return v
+        raise ValueError(f"expected true, false or a list of signal / vRTHS case names, found {v!r}")
 
     @field_validator("sweep")
     @classmethod
@@ -785,9 +795,12 @@ def expand_runs(config: StudyConfig, raw: dict, lines: dict, source: str, base_d
                 axis_values = {
                     k: (v if _axis_applies(k, case_name, ctrl_name) else None) for k, v in zip(axes, point)
                 }
+                keep = cfg.save_histories
                 runs.append({
                     "run_id": rid, "study": cfg.study, "signal": case_name, "controller": ctrl_name,
                     "axes": axis_values, "params": params, "columns": case_cols,
+                    "save_history": keep if isinstance(keep, bool)
+                    else (case_name in keep or case_name.split("@")[0] in keep),
                 })
     if issues:
         # the same problem at many sweep points is reported once

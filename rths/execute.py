@@ -128,7 +128,7 @@ def execute_run(run: dict, base_dir: str, histories_dir: str | None) -> dict:
             if vrths:
                 row.update(global_indicators(res.ref_floors, res.ns_floors, fs, settings))
         row["indicators_s"] = perf_counter() - t_ind
-        if histories_dir is not None:
+        if histories_dir is not None and run.get("save_history", True):
             import pyarrow as pa
             import pyarrow.parquet as pq
 

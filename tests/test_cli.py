@@ -252,3 +252,20 @@ def test_run_id_is_stable_and_parameter_sensitive(tmp_path):
     assert a == b and len(set(a)) == len(a)
     c = [r["run_id"] for r in load_study(cfg, ["plant.actuator.m=81"]).runs]
     assert not set(a) & set(c)
+
+
+def test_histories_of_selected_cases_only(tmp_path):
+    cfg = write(tmp_path, """\
+        study: some
+        save_histories: [b]
+        signals:
+          a: {type: sine, frequency_hz: 2.0, amplitude_m: 0.005, duration_s: 0.5}
+          b: {type: sine, frequency_hz: 1.0, amplitude_m: 0.005, duration_s: 0.5}
+        controllers:
+          im: {}
+        """)
+    assert invoke("run", cfg, "--out", tmp_path / "out", "-q").exit_code == 0
+    df = pd.read_parquet(tmp_path / "out" / "some" / "indicators.parquet").set_index("signal")
+    hist = tmp_path / "out" / "some" / "histories"
+    assert (hist / f"{df.loc['b', 'run_id']}.parquet").is_file()
+    assert not (hist / f"{df.loc['a', 'run_id']}.parquet").exists()

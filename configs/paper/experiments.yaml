@@ -38,6 +38,7 @@ studies:
 
   # Sec. 4.3: prescribed displacements Dis.1-3 and a 0.1-5 Hz, 5 mm, 100 s chirp, five methods
   - study: experiments_prescribed
+    save_histories: [dis1_el_centro, chirp_5hz]   # Figs. 18, 20, 22
     signals:
       dis1_el_centro:
         type: reference_response
@@ -74,6 +75,7 @@ studies:
 
   # Sec. 4.4: RTHS of the 4-story frame, 3 records x 5 PGA x 5 methods = 75 runs
   - study: experiments_rths
+    save_histories: [el_centro@0.4g]              # Figs. 23-25, 27
     vrths:
       structure: {preset: paper_4story}
       integrator: cdm

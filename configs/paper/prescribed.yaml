@@ -7,6 +7,7 @@ study: prescribed
 description: paper Sec. 3.3.1 prescribed displacements Dis.1-3 x 3 controllers
 sample_rate_hz: 1024
 substeps: 2
+save_histories: true              # 9 runs: the time histories behind Figs. 6-8
 signals:
   dis1_el_centro:
     type: reference_response

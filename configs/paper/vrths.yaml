@@ -7,6 +7,7 @@ study: vrths
 description: paper Sec. 3.3.2 virtual RTHS, 3 records x 5 PGA x 3 controllers
 sample_rate_hz: 1024
 substeps: 2
+save_histories: [el_centro@0.4g]  # the runs of Figs. 9, 10 and 12
 vrths:
   structure: {preset: paper_3story}
   integrator: cdm
