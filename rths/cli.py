@@ -244,8 +244,11 @@ def version():
 
 # commands that live in their own modules
 from .commands import check as _check  # noqa: E402
+from .commands import plots as _plots  # noqa: E402
+from .commands import report as _report  # noqa: E402
 
-_check.register(app)
+for _module in (_plots, _report, _check):
+    _module.register(app)
 
 
 def main():  # pragma: no cover
