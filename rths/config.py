@@ -702,7 +702,11 @@ def _file_digest(path: Path, cache: dict):
 
 
 def run_id_of(params: dict) -> str:
-    """Stable id: a hash of the run's resolved parameters (canonical JSON)."""
+    """Stable id: a hash of the run's resolved parameters (canonical JSON).
+
+    The parameters are stored without the values that equal rths's defaults, so a new option
+    with a default that keeps the old behaviour does not change any run's id.
+    """
     blob = json.dumps(params, sort_keys=True, separators=(",", ":"), allow_nan=True)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
@@ -730,7 +734,7 @@ def _with_digest(record: dict, base_dir: Path, digests: dict) -> dict:
 def _cases(cfg, base_dir: Path, digests: dict):
     """What each controller is run on: (name, parameters, extra row columns) per case."""
     for name, sig in cfg.signals.items():
-        p = sig.model_dump(mode="json")
+        p = sig.model_dump(mode="json", exclude_defaults=True)
         if isinstance(sig, CsvSignal):
             p["sha256"] = _file_digest(resolve(sig.path, base_dir), digests)
         elif isinstance(sig, ReferenceResponseSignal):
@@ -742,9 +746,9 @@ def _cases(cfg, base_dir: Path, digests: dict):
     for name, rec in v.records.items():
         for value in v.scaling.values:
             exp = {
-                "record_name": name, "record": _with_digest(rec.model_dump(mode="json"), base_dir, digests),
+                "record_name": name, "record": _with_digest(rec.model_dump(mode="json", exclude_defaults=True), base_dir, digests),
                 v.scaling.mode: value, "pad_s": v.pad_s, "duration_s": v.duration_s,
-                "structure": v.structure.model_dump(mode="json", exclude_none=True),
+                "structure": v.structure.model_dump(mode="json", exclude_none=True, exclude_defaults=True),
                 "integrator": v.integrator, "bound_m": v.bound_m,
             }
             cols = {"record": name, "pga_g": value if v.scaling.mode == "pga_g" else None}
@@ -783,10 +787,10 @@ def expand_runs(config: StudyConfig, raw: dict, lines: dict, source: str, base_d
                     **({"seed": dict(pairs)[SEED_KEY]} if config.perturb is not None else {}),
                     "sample_rate_hz": cfg.sample_rate_hz,
                     "substeps": cfg.substeps,
-                    "plant": cfg.plant.model_dump(mode="json"),
-                    "indicators": cfg.indicators.model_dump(mode="json"),
+                    "plant": cfg.plant.model_dump(mode="json", exclude_defaults=True),
+                    "indicators": cfg.indicators.model_dump(mode="json", exclude_defaults=True),
                     **case_params,
-                    "controller": ctrl.model_dump(mode="json"),
+                    "controller": ctrl.model_dump(mode="json", exclude_defaults=True),
                 }
                 rid = run_id_of(params)
                 if rid in seen:

@@ -58,6 +58,29 @@ class DamperParams(_Frozen):
         return self.lambda_a + self.lambda_b * self.i
 
 
+class SensorNoise(_Frozen):
+    """White noise on the measured displacement and force (model-spec Defaults: off by default).
+
+    Drawn in Python from ``numpy.random.default_rng(seed)`` (never inside a kernel), so a run
+    with the same settings sees the same noise.
+    """
+
+    displacement_rms_m: float = Field(0.0, ge=0, description="RMS of the noise on d^m [m]")
+    force_rms_n: float = Field(0.0, ge=0, description="RMS of the noise on the measured force [N]")
+    seed: int = Field(0, ge=0, description="seed of the noise")
+
+    @property
+    def active(self) -> bool:
+        return self.displacement_rms_m > 0 or self.force_rms_n > 0
+
+    def draw(self, n):
+        """(noise on d^m, noise on the force), each (n,)."""
+        import numpy as np
+
+        rng = np.random.default_rng(self.seed)
+        return self.displacement_rms_m * rng.standard_normal(n), self.force_rms_n * rng.standard_normal(n)
+
+
 class PlantParams(_Frozen):
     """The control plant: actuator, damper and the divergence bound."""
 
@@ -68,6 +91,7 @@ class PlantParams(_Frozen):
     actuator: ActuatorParams = ActuatorParams()
     damper: DamperParams = DamperParams()
     stroke_limit: float = Field(0.125, gt=0, description="|d^m| beyond this is a divergence [m]")
+    sensor_noise: SensorNoise = SensorNoise()
 
 
 def plant_consts(p: PlantParams) -> PlantConsts:

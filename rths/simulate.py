@@ -17,6 +17,14 @@ STATUS_REASONS = {TK.STATUS_OK: "", TK.STATUS_NONFINITE: "non-finite command, pl
 PLANT_MODES = {"servo_hydraulic": TK.PLANT_SERVO, "ideal": TK.PLANT_IDEAL}
 
 
+def sensor_noise_arrays(plant: PlantParams, n: int):
+    """(noisy flag, noise on d^m, noise on the force) for the kernel."""
+    if not plant.sensor_noise.active:
+        return 0, np.zeros(1), np.zeros(1)
+    nd, nf = plant.sensor_noise.draw(n)
+    return 1, nd, nf
+
+
 def no_frame():
     """Size-1 placeholders for the kernel's NS arguments (prescribed tracking)."""
     one = np.zeros(1)
@@ -82,7 +90,8 @@ def simulate_tracking(d, fs: float, controller: ControllerSpec = NoneController(
     force = np.full(N, np.nan)
     t0 = perf_counter()
     status, k_stop = TK.run_tracking(d, float(fs), int(substeps), P, PLANT_MODES[plant.model],
-                                     float(plant.stroke_limit), c, a, s, dm, force, 0, 0.0, no_frame())
+                                     float(plant.stroke_limit), c, a, s, dm, force, 0, 0.0, no_frame(),
+                                     *sensor_noise_arrays(plant, N))
     kernel_s = perf_counter() - t0
     q = n_params(controller)
     n = k_stop

@@ -22,7 +22,7 @@ from .ground_motions import RecordSpec, load_record, resample, scale_by, scale_t
 from .kernels import frame as KF
 from .kernels import tracking as TK
 from .plant import PlantParams, plant_consts
-from .simulate import PLANT_MODES, STATUS_REASONS, STATUS_WORDS, TrackingResult
+from .simulate import PLANT_MODES, STATUS_REASONS, STATUS_WORDS, TrackingResult, sensor_noise_arrays
 from .structures import ShearFrame, StructureSpec, build_structure, state_space
 
 INTEGRATORS = ("cdm", "zoh")
@@ -141,7 +141,8 @@ def simulate_vrths(frame: ShearFrame, ag, fs: float, controller: ControllerSpec 
     force = np.full(N, np.nan)
     t0 = perf_counter()
     status, k = TK.run_tracking(d, float(fs), int(substeps), plant_consts(plant), PLANT_MODES[plant.model],
-                                float(plant.stroke_limit), c, a, np.zeros(6), dm, force, 1, float(bound), fr)
+                                float(plant.stroke_limit), c, a, np.zeros(6), dm, force, 1, float(bound), fr,
+                                *sensor_noise_arrays(plant, N))
     kernel_s = perf_counter() - t0
     q = n_params(controller)
     return VrthsResult(

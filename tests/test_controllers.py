@@ -128,3 +128,28 @@ def test_raw_integral_diverges_into_status_not_exception():
     # the same gains with the dt integral (the default interpretation) stay stable
     ok = simulate_tracking(d, FS, SPEC.validate_python({"type": "proposed"}), substeps=4)
     assert ok.status == "ok" and np.isnan(ok.fail_time_s) and ok.n_ticks == len(d)
+
+
+def test_sensor_noise_is_added_to_the_measurements_and_seeded():
+    from rths.controllers import NoneController, ProposedController
+    from rths.plant import SensorNoise
+
+    d = SineSignal(type="sine", frequency_hz=2.0, amplitude_m=5e-3, duration_s=1.0).generate(FS)
+    noise = SensorNoise(displacement_rms_m=2.5e-7, force_rms_n=5.0, seed=3)
+    ideal = PlantParams(model="ideal", damper={"enabled": False}, sensor_noise=noise)
+    res = simulate_tracking(d, FS, NoneController(type="none"), ideal)
+    nd, nf = noise.draw(len(d))
+    # the ideal actuator reaches d_{k-1} at t_k: the sensor adds the drawn noise to it
+    np.testing.assert_array_equal(res.dm[1:], d[:-1] + nd[1:])
+    np.testing.assert_array_equal(res.force, 0.0 + nf)
+    spec = ProposedController(type="proposed")
+    a = simulate_tracking(d, FS, spec, PlantParams(sensor_noise=noise))
+    b = simulate_tracking(d, FS, spec, PlantParams(sensor_noise=noise))
+    c = simulate_tracking(d, FS, spec, PlantParams(sensor_noise=noise.model_copy(update={"seed": 4})))
+    quiet = simulate_tracking(d, FS, spec, PlantParams())
+    zero = simulate_tracking(d, FS, spec, PlantParams(sensor_noise=SensorNoise(seed=9)))
+    np.testing.assert_array_equal(a.dm, b.dm)
+    assert not np.array_equal(a.dm, c.dm) and not np.array_equal(a.dm, quiet.dm)
+    np.testing.assert_array_equal(quiet.dm, zero.dm)  # zero RMS is exactly the noise-free loop
+    # the controller acts on the noisy measurement: its commands differ too
+    assert np.abs(a.dc - quiet.dc).max() > 0

@@ -41,7 +41,8 @@ class FrameArrays(NamedTuple):
 
 
 @njit(cache=True)
-def run_tracking(d, fs, n_sub, P, plant_mode, stroke_limit, c, a, s, dm, force, ns_active, ns_bound, f):
+def run_tracking(d, fs, n_sub, P, plant_mode, stroke_limit, c, a, s, dm, force, ns_active, ns_bound, f,
+                 noisy, noise_d, noise_f):
     """Run the loop of model-spec 0 for ``d.shape[0]`` ticks.
 
     Tick k: read d^m_k = x(t_k) and the force; (vRTHS) take d_k from the NS; compute d^c_k;
@@ -58,6 +59,9 @@ def run_tracking(d, fs, n_sub, P, plant_mode, stroke_limit, c, a, s, dm, force, 
     dm, force : (N,) float64, written: measured displacement [m], damper force [N].
     ns_active : int, 1 for vRTHS; ns_bound : |NS floor displacement| bound [m].
     f : FrameArrays.
+    noisy : int, 1 to add sensor noise; noise_d, noise_f : (N,) noise on d^m [m] and on the force
+        [N] (drawn by the caller; size 1 when ``noisy`` is 0). The controller and the NS see the
+        measured (noisy) values; the stroke check uses the true piston position.
 
     Returns
     -------
@@ -76,8 +80,12 @@ def run_tracking(d, fs, n_sub, P, plant_mode, stroke_limit, c, a, s, dm, force, 
     status, k_stop = STATUS_OK, N
     for k in range(N):
         # 1. sensors: d^m_k = x(t_k) responds to commands up to d^c_{k-1} (model-spec 0)
-        dm[k] = x
         fk = damper_force(v, E, P)
+        xm = x  # what the sensors read
+        if noisy == 1:
+            xm = x + noise_d[k]
+            fk = fk + noise_f[k]
+        dm[k] = xm
         force[k] = fk
         if not np.isfinite(x) or not np.isfinite(fk):
             status, k_stop = STATUS_NONFINITE, k
@@ -119,7 +127,7 @@ def run_tracking(d, fs, n_sub, P, plant_mode, stroke_limit, c, a, s, dm, force, 
             dc = dff
             if c.code != CTRL_IM and c.code != CTRL_PE:
                 # additive error d^e = d^m - G0 d^c (eq. 2), from the nominal simulator
-                de = x - _nominal_output(Cn, z)
+                de = xm - _nominal_output(Cn, z)
                 if c.regressor == REGRESSOR_CAUSAL:
                     _fill_regressor(hreg, dc_hist, k - 1)
                     kf_update(xhat, Pk, hreg, de, c.R, Ph)
@@ -133,7 +141,7 @@ def run_tracking(d, fs, n_sub, P, plant_mode, stroke_limit, c, a, s, dm, force, 
                 dfb = 0.0
                 if c.code == CTRL_PROPOSED:
                     # PI on xi = d - d^m, added to the command (eq. 15, model-spec 3.4)
-                    xi = d[k] - x
+                    xi = d[k] - xm
                     S[0] += xi * c.integral_step
                     dfb = c.kp * xi + c.ki * S[0]
                 dfb_hist[k] = dfb
