@@ -7,21 +7,20 @@ are reported at once as ``FILE:LINE: dotted.path: message``.
 
 import copy
 import hashlib
-import itertools
 import json
 from pathlib import Path
-from typing import Any, Literal, Optional, Union
+from typing import Any, Literal, Optional
 
-from pydantic import BaseModel, ConfigDict, Field, StrictBool, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from .controllers import CONTROLLER_TYPES, ControllerSpec
 from .errors import ConfigError, InputFileError
 from .identification import (IdentificationSettings, load_identified_nominal, load_identified_scalar,
                              load_identified_vector)
-from .ground_motions import FileRecordSpec, RecordSpec
+from .ground_motions import RecordSpec
 from .indicators import IndicatorSettings
 from .plant import PlantParams
-from .sweep import SEED_KEY, SweepError, perturbation_group, sweep_groups
+from .sweep import SEED_KEY, SweepError, group_points, perturbation_group, sweep_groups
 from .signals import CsvSignal, ReferenceResponseSignal, SignalSpec, read_displacement_csv, resolve
 from .structures import StructureSpec
 from .vrths import ScalingSpec
@@ -618,7 +617,7 @@ def _read_file(path):
     studies, defaults = raw["studies"], raw.get("defaults") or {}
     if extra or not isinstance(studies, list) or not studies or not isinstance(defaults, dict):
         raise ConfigError([(f"{source}:1", "a multi-study file holds `studies:` (a list of studies) and an "
-                                           f"optional `defaults:` mapping" + (f"; unknown keys {sorted(extra)}" if extra else ""))])
+                                           "optional `defaults:` mapping" + (f"; unknown keys {sorted(extra)}" if extra else ""))])
     out = []
     for i, st in enumerate(studies):
         if not isinstance(st, dict):
@@ -760,8 +759,7 @@ def expand_runs(config: StudyConfig, raw: dict, lines: dict, source: str, base_d
     axes = config.axes
     groups = config.groups()
     runs, seen, issues, digests = [], set(), [], {}
-    for combo in itertools.product(*[rows for _, rows in groups]):
-        pairs = [(k, v) for (keys, _), row in zip(groups, combo) for k, v in zip(keys, row)]
+    for pairs in group_points(groups):
         point = [v for _, v in pairs]
         if axes:
             raw_c = copy.deepcopy(raw)

@@ -21,7 +21,7 @@ from scipy import signal as sps
 from scipy.optimize import least_squares
 
 from .controllers import NoneController
-from .indicators import IndicatorSettings, delay_samples, tracking_indicators
+from .indicators import IndicatorSettings, tracking_indicators
 from .kernels.kalman import kf_pass
 from .kernels.open_loop import run_open_loop
 from .nominal import inverse_coefficients

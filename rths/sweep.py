@@ -64,15 +64,15 @@ def sweep_groups(sweep: dict):
     return groups
 
 
-def sweep_keys(sweep: dict):
-    return [k for keys, _ in sweep_groups(sweep) for k in keys]
+def group_points(groups):
+    """Every point of the cartesian product of ``groups`` as (key, value) pairs, in a stable order."""
+    for combo in itertools.product(*[rows for _, rows in groups]):
+        yield [(k, v) for (keys, _), row in zip(groups, combo) for k, v in zip(keys, row)]
 
 
 def sweep_points(sweep: dict):
-    """Every point of the sweep as a list of (key, value) pairs, in a stable order."""
-    groups = sweep_groups(sweep)
-    for combo in itertools.product(*[rows for _, rows in groups]):
-        yield [(k, v) for (keys, _), row in zip(groups, combo) for k, v in zip(keys, row)]
+    """Every point of a ``sweep:`` section."""
+    return group_points(sweep_groups(sweep))
 
 
 # --------------------------------------------------------------------------------------------

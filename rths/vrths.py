@@ -10,20 +10,19 @@ NS and reference use the same integrator, step and ground-motion discretisation:
 """
 
 from dataclasses import dataclass, field
-from pathlib import Path
 from time import perf_counter
-from typing import Literal, Optional
+from typing import Optional
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from .controllers import ControllerSpec, NoneController, build_controller, n_params
-from .ground_motions import RecordSpec, load_record, resample, scale_by, scale_to_pga
+from .ground_motions import load_record, resample, scale_by, scale_to_pga
 from .kernels import frame as KF
 from .kernels import tracking as TK
 from .plant import PlantParams, plant_consts
 from .simulate import PLANT_MODES, STATUS_REASONS, STATUS_WORDS, TrackingResult, sensor_noise_arrays
-from .structures import ShearFrame, StructureSpec, build_structure, state_space
+from .structures import ShearFrame, state_space
 
 INTEGRATORS = ("cdm", "zoh")
 

@@ -336,8 +336,7 @@ def main():
     cold_compile_s = cold["first_call_s"] - cold["second_call_s"]
 
     # 2. first call in this process (from the on-disk cache if it is warm and current)
-    from rths.kernels.tracking import PLANT_SERVO, run_tracking
-    from rths.simulate import no_frame
+    from rths.kernels.tracking import run_tracking
 
     d, spec, plant, P = make_case()
     n_ticks = len(d)

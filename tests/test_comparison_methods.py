@@ -10,7 +10,7 @@ import naive
 from rths.cli import app
 from rths.controllers import KfAdcController, PeController, lagrange_extrapolation_weights
 from rths.plant import PlantParams
-from rths.signals import ChirpSignal, SineSignal
+from rths.signals import SineSignal
 from rths.simulate import simulate_tracking
 
 FS = 1024.0

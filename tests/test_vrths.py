@@ -17,7 +17,7 @@ from rths.indicators import IndicatorSettings, tracking_indicators
 from rths.plant import PlantParams
 from rths.signals import ReferenceResponseSignal
 from rths.simulate import simulate_tracking
-from rths.structures import paper_3story, paper_4story, state_space
+from rths.structures import paper_3story, state_space
 from rths.vrths import (global_indicator_names, global_indicators, prepare_ground_motion, simulate_reference,
                         simulate_vrths)
 

@@ -14,8 +14,6 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from .inverse_model import im_apply
-from .kalman import kf_update
 
 # controller codes (rths.controllers maps the config names to these)
 CTRL_NONE = 0
