@@ -88,13 +88,26 @@ def run(
         raise typer.Exit(code=2)
     exec_opts = {"executor": executor, "scheduler": scheduler, "local_workers": local_workers}
     studies = _load(config, set_, out)
-    for i, study in enumerate(studies):
-        if study.deferred:  # its references to earlier studies can be read now
-            study = _load(config, set_, out, only=i)[0]
-        if study.kind == "identify":
-            _identify(study, out, quiet)
-        else:
-            _run_one(study, out, jobs, quiet, exec_opts)
+    pool = None
+    if jobs > 1 and executor in ("auto", "processes") and sum(s.kind != "identify" for s in studies) > 1:
+        from .executors import process_pool
+
+        pool = process_pool(jobs)  # one pool for every study of the file: its start-up is paid once
+        exec_opts = dict(exec_opts, executor="processes", pool=pool)
+    try:
+        for i, study in enumerate(studies):
+            if study.deferred:  # its references to earlier studies can be read now
+                study = _load(config, set_, out, only=i)[0]
+            if study.kind == "identify":
+                _identify(study, out, quiet)
+            else:
+                _run_one(study, out, jobs, quiet, exec_opts)
+    except KeyboardInterrupt:
+        typer.echo(f"interrupted: every finished run is stored under {out}; the same command resumes", err=True)
+        raise typer.Exit(code=130) from None
+    finally:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
 
 
 def _run_one(study, out, jobs, quiet, exec_opts=None):
