@@ -173,11 +173,12 @@ def _identify(study, out, quiet):
     if quiet:
         return
     table = Table(title="nominal models  G0 = b0 / (s^n + ... + a0)")
-    for col in ["order", "b0", "denominator", "fit %", "status"]:
+    for col in ["order", "b0", "denominator", "fit %", "FRF err %", "status"]:
         table.add_column(col, no_wrap=col != "denominator")
     for f in fits:
         table.add_row(str(f.order), f"{f.numerator[0]:.5g}" if f.numerator else "-",
-                      ", ".join(f"{c:.5g}" for c in f.denominator) or "-", _fmt(f.fit_pct, 2), f.status)
+                      ", ".join(f"{c:.5g}" for c in f.denominator) or "-", _fmt(f.fit_pct, 2),
+                      _fmt(f.frf_error_pct, 2), f.status)
     console.print(table)
     for f in fits:
         if f.message:

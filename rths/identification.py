@@ -188,6 +188,20 @@ def fit_frf_allpole(f, H, order, band):
     return [b0], list((c * b0)[::-1])
 
 
+def frf_error_pct(num, den, f, H, coh, band, fs, min_coherence=0.9):
+    """The time-domain fit checked in the frequency domain: the RMS of |G(jw) - H(f)| / |H(f)|
+    over the band where the measured response is coherent, in percent.
+
+    G is the ZOH-discretised model at ``fs`` (what the fit assumed), evaluated on the unit circle.
+    """
+    sel = (f >= band[0]) & (f <= band[1]) & (coh >= min_coherence) & np.isfinite(H) & (np.abs(H) > 0)
+    if not np.any(sel):
+        return float("nan")
+    nd, dd, _ = sps.cont2discrete((np.atleast_1d(num), np.asarray(den)), 1.0 / fs, method="zoh")
+    _, G = sps.freqz(np.ravel(nd), dd, worN=2 * np.pi * f[sel] / fs)
+    return float(100.0 * np.sqrt(np.mean(np.abs(G - H[sel]) ** 2 / np.abs(H[sel]) ** 2)))
+
+
 def _stable(den):
     return bool(np.all(np.real(np.roots(den)) < 0)) and np.all(np.asarray(den) > 0)
 
@@ -204,6 +218,7 @@ class ModelFit:
     nfev: int
     status: str = "ok"
     message: str = ""
+    frf_error_pct: float = float("nan")  # the check against the measured frequency response
     inverse_coefficients: list = field(init=False)
 
     def __post_init__(self):
@@ -287,6 +302,8 @@ def fit_nominal_models(u, y, fs, orders, band, nperseg=8192, max_rel_std_err=0.5
         fit = fit_output_error(u, y, fs, order, starts, max_rel_std_err)
         if frf is not None:
             fit.frf_numerator, fit.frf_denominator = list(map(float, frf[0])), list(map(float, frf[1]))
+        if fit.numerator:
+            fit.frf_error_pct = frf_error_pct(fit.numerator, fit.denominator, f, H, coh, band, fs)
         lower = fits.get(order - 1)
         if fit.status == "ok" and lower is not None and lower.numerator:
             gain = 1.0 - (100.0 - fit.fit_pct) / (100.0 - lower.fit_pct)
@@ -443,7 +460,8 @@ def identify(settings: IdentificationSettings, fs: float, plant: PlantParams = P
         "x0_kf": x0_kf,
         "x0_nominal_order": em.nominal_order,
         "kfadc_theta0": kfadc_theta0(data.u, data.y, settings.kfadc.q),
-        "fits": {str(f.order): {"fit_pct": f.fit_pct, "status": f.status} for f in fits},
+        "fits": {str(f.order): {"fit_pct": f.fit_pct, "frf_error_pct": f.frf_error_pct, "status": f.status}
+                 for f in fits},
     }
     return data, fits, frf, summary
 
@@ -474,6 +492,7 @@ def write_identification(folder, data, fits, frf, summary, provenance: dict):
         "fit_pct": pa.array([f.fit_pct for f in fits], pa.float64()),
         "inverse_coefficients": pa.array([f.inverse_coefficients for f in fits], flist),
         "rel_std_err": pa.array([f.rel_std_err for f in fits], flist),
+        "frf_error_pct": pa.array([f.frf_error_pct for f in fits], pa.float64()),
         "frf_numerator": pa.array([f.frf_numerator for f in fits], flist),
         "frf_denominator": pa.array([f.frf_denominator for f in fits], flist),
         "status": pa.array([f.status for f in fits], pa.string()),

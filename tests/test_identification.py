@@ -99,6 +99,9 @@ def test_default_plant_matches_table4(paper_identification):
     np.testing.assert_allclose(models.loc[2].denominator, [1, 202.1, 9793], rtol=2e-3)
     assert models.loc[2].fit_pct == pytest.approx(99.61, abs=0.02)
     assert models.loc[4].fit_pct > 99.9 and models.loc[4].status in ("ok", "weak")
+    # the frequency-domain check of the time-domain fits (coherent part of 0.1-10 Hz)
+    assert models.loc[1].frf_error_pct > 5.0
+    assert all(models.loc[o].frf_error_pct < 2.0 for o in (2, 3, 4))
     assert 20.0 <= summary["delay_2hz_ms"] <= 23.0
     assert summary["pe_delay_ms"] == summary["delay_2hz_ms"]
     # model-spec 5.4, one KF pass with the own G0,2: [-0.0212, 0.0060, 0.0135, 0.0013]
