@@ -3,7 +3,7 @@
 Values are SI; Table 1's per-kPa quantities are converted as model-spec section 0 explains.
 """
 
-from typing import Literal
+from typing import Literal, Optional
 
 from pydantic import BaseModel, ConfigDict, Field, StrictBool
 
@@ -91,6 +91,8 @@ class PlantParams(_Frozen):
     actuator: ActuatorParams = ActuatorParams()
     damper: DamperParams = DamperParams()
     stroke_limit: float = Field(0.125, gt=0, description="|d^m| beyond this is a divergence [m]")
+    error_limit: Optional[float] = Field(
+        None, gt=0, description="|d - d^m| beyond this ends the run as diverged [m]; none: no bound")
     sensor_noise: SensorNoise = SensorNoise()
 
 

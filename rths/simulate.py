@@ -10,11 +10,16 @@ from .kernels import tracking as TK
 from .plant import PlantParams, plant_consts
 
 STATUS_WORDS = {TK.STATUS_OK: "ok", TK.STATUS_NONFINITE: "diverged", TK.STATUS_STROKE: "diverged",
-                TK.STATUS_BOUND: "diverged"}
+                TK.STATUS_BOUND: "diverged", TK.STATUS_ERROR: "diverged"}
 STATUS_REASONS = {TK.STATUS_OK: "", TK.STATUS_NONFINITE: "non-finite command, plant or structure state",
                   TK.STATUS_STROKE: "piston beyond the stroke limit",
-                  TK.STATUS_BOUND: "a floor displacement beyond the structure's bound"}
+                  TK.STATUS_BOUND: "a floor displacement beyond the structure's bound",
+                  TK.STATUS_ERROR: "tracking error beyond plant.error_limit"}
 PLANT_MODES = {"servo_hydraulic": TK.PLANT_SERVO, "ideal": TK.PLANT_IDEAL}
+
+
+def error_limit(plant: PlantParams) -> float:
+    return float("inf") if plant.error_limit is None else float(plant.error_limit)
 
 
 def sensor_noise_arrays(plant: PlantParams, n: int):
@@ -91,7 +96,7 @@ def simulate_tracking(d, fs: float, controller: ControllerSpec = NoneController(
     t0 = perf_counter()
     status, k_stop = TK.run_tracking(d, float(fs), int(substeps), P, PLANT_MODES[plant.model],
                                      float(plant.stroke_limit), c, a, s, dm, force, 0, 0.0, no_frame(),
-                                     *sensor_noise_arrays(plant, N))
+                                     *sensor_noise_arrays(plant, N), error_limit(plant))
     kernel_s = perf_counter() - t0
     q = n_params(controller)
     n = k_stop

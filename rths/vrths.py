@@ -21,7 +21,7 @@ from .ground_motions import load_record, resample, scale_by, scale_to_pga
 from .kernels import frame as KF
 from .kernels import tracking as TK
 from .plant import PlantParams, plant_consts
-from .simulate import PLANT_MODES, STATUS_REASONS, STATUS_WORDS, TrackingResult, sensor_noise_arrays
+from .simulate import PLANT_MODES, STATUS_REASONS, STATUS_WORDS, TrackingResult, error_limit, sensor_noise_arrays
 from .structures import ShearFrame, state_space
 
 INTEGRATORS = ("cdm", "zoh")
@@ -141,7 +141,7 @@ def simulate_vrths(frame: ShearFrame, ag, fs: float, controller: ControllerSpec 
     t0 = perf_counter()
     status, k = TK.run_tracking(d, float(fs), int(substeps), plant_consts(plant), PLANT_MODES[plant.model],
                                 float(plant.stroke_limit), c, a, np.zeros(6), dm, force, 1, float(bound), fr,
-                                *sensor_noise_arrays(plant, N))
+                                *sensor_noise_arrays(plant, N), error_limit(plant))
     kernel_s = perf_counter() - t0
     q = n_params(controller)
     return VrthsResult(

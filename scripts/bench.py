@@ -90,7 +90,7 @@ def run_kernel(d, spec, plant, P):
     force = np.full(len(d), np.nan)
     t0 = time.perf_counter()
     status, k_stop = run_tracking(d, FS, N_SUB, P, PLANT_SERVO, float(plant.stroke_limit), c, a, s, dm, force,
-                                  0, 0.0, no_frame(), 0, np.zeros(1), np.zeros(1))
+                                  0, 0.0, no_frame(), 0, np.zeros(1), np.zeros(1), np.inf)
     return time.perf_counter() - t0, int(status), int(k_stop), dm
 
 
@@ -127,7 +127,7 @@ def run_vrths_kernel(ag, rec, spec, plant, P):
     force = np.full(N, np.nan)
     t0 = time.perf_counter()
     status, k_stop = run_tracking(d, float(FS), int(N_SUB), P, PLANT_MODES[plant.model], float(plant.stroke_limit),
-                                  c, a, np.zeros(6), dm, force, 1, float(VR_BOUND_M), fr, 0, np.zeros(1), np.zeros(1))
+                                  c, a, np.zeros(6), dm, force, 1, float(VR_BOUND_M), fr, 0, np.zeros(1), np.zeros(1), np.inf)
     return time.perf_counter() - t0, int(status), int(k_stop), dm, fr.floors
 
 

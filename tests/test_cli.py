@@ -269,3 +269,20 @@ def test_histories_of_selected_cases_only(tmp_path):
     hist = tmp_path / "out" / "some" / "histories"
     assert (hist / f"{df.loc['b', 'run_id']}.parquet").is_file()
     assert not (hist / f"{df.loc['a', 'run_id']}.parquet").exists()
+
+
+def test_tracking_error_bound_ends_an_oscillating_run(tmp_path):
+    # Table 5's K_p 1.0, K_I 0.5 on a raw sum oscillates inside the stroke; an error bound stops it
+    cfg = write(tmp_path, """\
+        study: osc
+        plant: {error_limit: 0.002}
+        signals:
+          sine: {type: sine, frequency_hz: 2.0, amplitude_m: 0.005, duration_s: 20, ramp_s: 0.5}
+        controllers:
+          proposed: {spacing: 5, integral: raw, kp: 1.0, ki: 0.5}
+          im: {}
+        """)
+    assert invoke("run", cfg, "--out", tmp_path / "out", "-q").exit_code == 0
+    df = pd.read_parquet(tmp_path / "out" / "osc" / "indicators.parquet").set_index("controller")
+    assert df.loc["proposed", "status"] == "diverged" and "error_limit" in df.loc["proposed", "message"]
+    assert 0 < df.loc["proposed", "fail_time_s"] < 20 and df.loc["im", "status"] == "ok"

@@ -21,6 +21,7 @@ STATUS_OK = 0
 STATUS_NONFINITE = 1  # a command or plant state became NaN/inf
 STATUS_STROKE = 2  # the piston left the stroke limit
 STATUS_BOUND = 3  # a NS floor displacement beyond the structure's bound
+STATUS_ERROR = 4  # the tracking error |d - d^m| beyond its bound
 
 PLANT_SERVO = 0  # the servo-hydraulic actuator of model-spec 1 (RK4 sub-stepped)
 PLANT_IDEAL = 1  # an ideal actuator: x(t_k+1) = d^c_k, moving linearly over the tick
@@ -42,7 +43,7 @@ class FrameArrays(NamedTuple):
 
 @njit(cache=True)
 def run_tracking(d, fs, n_sub, P, plant_mode, stroke_limit, c, a, s, dm, force, ns_active, ns_bound, f,
-                 noisy, noise_d, noise_f):
+                 noisy, noise_d, noise_f, error_limit):
     """Run the loop of model-spec 0 for ``d.shape[0]`` ticks.
 
     Tick k: read d^m_k = x(t_k) and the force; (vRTHS) take d_k from the NS; compute d^c_k;
@@ -103,6 +104,9 @@ def run_tracking(d, fs, n_sub, P, plant_mode, stroke_limit, c, a, s, dm, force, 
             if status != STATUS_OK:
                 break
             d[k] = y[0]  # the NS floor-1 displacement is the desired displacement
+        if abs(d[k] - xm) > error_limit:
+            status, k_stop = STATUS_ERROR, k
+            break
 
         # 2. controller (model-spec 3.3 "Per tick")
         dc = d[k]
