@@ -22,9 +22,7 @@ from .signals import SignalSpec
 from .simulate import simulate_tracking
 from .vrths import global_indicator_names, global_indicators
 
-INDICATOR_COLUMNS = ["j1_delay_ms", "j2_nrms_pct", "j3_peak_pct", "ate_max_mm", "ate_mean_mm"]
-# timings: measurements of an execution, the only columns that differ between identical runs
-MEASUREMENT_COLUMNS = ("wall_s", "kernel_s", "indicators_s")
+from .columns import INDICATOR_COLUMNS, MEASUREMENT_COLUMNS  # noqa: F401
 _SIGNAL = TypeAdapter(SignalSpec)
 _CONTROLLER = TypeAdapter(ControllerSpec)
 _RECORD = TypeAdapter(RecordSpec)

@@ -64,7 +64,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from ..runner import MEASUREMENT_COLUMNS
+from ..columns import MEASUREMENT_COLUMNS
 
 DEFAULT_RTOL = 1e-6
 """Relative tolerance of every indicator but J1."""

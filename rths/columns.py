@@ -1,0 +1,5 @@
+"""Names of the results-table columns that several modules need (kept import-free)."""
+
+INDICATOR_COLUMNS = ["j1_delay_ms", "j2_nrms_pct", "j3_peak_pct", "ate_max_mm", "ate_mean_mm"]
+# timings: measurements of an execution, the only columns that differ between identical runs
+MEASUREMENT_COLUMNS = ("wall_s", "kernel_s", "indicators_s")
