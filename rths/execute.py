@@ -89,17 +89,31 @@ def _simulate(p: dict, base_dir: Path, row: dict):
     if "signal" in p:
         d = _desired(json.dumps(p["signal"], sort_keys=True), fs, str(base_dir), json.dumps(p["plant"], sort_keys=True))
         return simulate_tracking(d, fs, ctrl, plant, p["substeps"])
-    from .ground_motions import G
-    from .structures import build_structure
-    from .vrths import prepare_ground_motion, simulate_vrths
+    from .vrths import simulate_vrths
 
     v = p["vrths"]
+    frame, ag, pga_g, reference = _vrths_case(json.dumps(v, sort_keys=True), fs, str(base_dir),
+                                              json.dumps(p["plant"], sort_keys=True), p["substeps"])
+    row["pga_g"] = pga_g
+    return simulate_vrths(frame, ag, fs, ctrl, plant, p["substeps"], v["integrator"], v["bound_m"], reference)
+
+
+@lru_cache(maxsize=16)
+def _vrths_case(vrths_json, fs, base_dir, plant_json, substeps):
+    # every controller of a study runs the same case: load the record and simulate the
+    # reference structure once per process (the kernels only read ag and the reference)
+    from .ground_motions import G
+    from .structures import build_structure
+    from .vrths import prepare_ground_motion, simulate_reference
+
+    v = json.loads(vrths_json)
+    plant = PlantParams.model_validate(json.loads(plant_json))
     rec = _RECORD.validate_python(_strip_digests(v["record"]))
-    ag, gm = prepare_ground_motion(rec, base_dir, fs, v["record_name"], pga_g=v.get("pga_g"),
+    ag, gm = prepare_ground_motion(rec, Path(base_dir), fs, v["record_name"], pga_g=v.get("pga_g"),
                                    factor=v.get("factor"), pad_s=v["pad_s"], duration_s=v["duration_s"])
-    row["pga_g"] = gm.pga / G
-    return simulate_vrths(build_structure(v["structure"]), ag, fs, ctrl, plant, p["substeps"], v["integrator"],
-                          v["bound_m"])
+    frame = build_structure(v["structure"])
+    reference = simulate_reference(frame, ag, fs, plant, v["integrator"], substeps, v["bound_m"])
+    return frame, ag, gm.pga / G, reference
 
 
 def execute_run(run: dict, base_dir: str, histories_dir: str | None) -> dict:

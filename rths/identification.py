@@ -128,9 +128,7 @@ def run_identification_test(sig: ChirpSignal, fs: float, plant: PlantParams = Pl
     N = int(round(sig.duration_s * fs))
     if input_mode == "continuous":
         t_fine = np.arange(2 * substeps * N + 1) / (2 * substeps * fs)
-        ramp = np.ones_like(t_fine) if sig.ramp_s <= 0 else np.where(
-            t_fine < sig.ramp_s, 0.5 * (1 - np.cos(np.pi * t_fine / sig.ramp_s)), 1.0)
-        u_fine = ramp * sig.amplitude_m * np.sin(sig.phase(t_fine))
+        u_fine = sig.at(t_fine)
     else:
         held = sig.generate(fs)
         u_fine = np.append(np.repeat(held, 2 * substeps), held[-1])

@@ -48,9 +48,12 @@ class ChirpSignal(_Frozen):
         rate = (self.f1_hz - self.f0_hz) / self.duration_s
         return 2 * np.pi * (self.f0_hz * t + 0.5 * rate * t * t)
 
-    def generate(self, fs: float, base_dir: Path = Path("."), plant=None) -> np.ndarray:
-        t = _time(self.duration_s, fs)
+    def at(self, t):
+        """The chirp at any times ``t`` [s] (the identification test evaluates it inside sub-steps)."""
         return _ramp(t, self.ramp_s) * self.amplitude_m * np.sin(self.phase(t))
+
+    def generate(self, fs: float, base_dir: Path = Path("."), plant=None) -> np.ndarray:
+        return self.at(_time(self.duration_s, fs))
 
 
 class CsvSignal(_Frozen):

@@ -104,7 +104,7 @@ def simulate_reference(frame: ShearFrame, ag, fs: float, plant: PlantParams = Pl
     force = np.full(N, np.nan)
     status, k = KF.run_reference(ag, float(fs), int(substeps), plant_consts(plant), rec.vel_index, float(bound),
                                  rec.Phi, rec.Psi, rec.ga, rec.gf, y, y_prev, np.zeros_like(y), floors, force)
-    fail = float("nan") if status == KF.STATUS_OK else k / fs
+    fail = float("nan") if status == TK.STATUS_OK else k / fs
     return ReferenceResult(floors[:k], force[:k], STATUS_WORDS[status], STATUS_REASONS[status], fail)
 
 

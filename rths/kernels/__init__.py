@@ -27,6 +27,6 @@ _saved = numba.config.CACHE_DIR
 numba.config.CACHE_DIR = CACHE_DIR
 try:
     # every kernel module is decorated (and so bound to CACHE_DIR) here
-    from . import controllers, correlation, frame, inverse_model, kalman, open_loop, plant, tracking  # noqa: F401
+    from . import controllers, correlation, frame, inverse_model, kalman, open_loop, plant, status, tracking  # noqa: F401
 finally:
     numba.config.CACHE_DIR = _saved

@@ -16,9 +16,7 @@ from numba import njit
 
 from .plant import bouc_wen_rate, damper_force
 
-STATUS_OK = 0
-STATUS_NONFINITE = 1
-STATUS_BOUND = 3  # a floor displacement beyond the structure's bound
+from .status import STATUS_BOUND, STATUS_NONFINITE, STATUS_OK
 
 
 @njit(cache=True, inline="always")

@@ -10,7 +10,7 @@ import numpy as np
 from numba import njit
 
 from .plant import damper_force, rk4_substep
-from .tracking import STATUS_NONFINITE, STATUS_OK, STATUS_STROKE
+from .status import STATUS_NONFINITE, STATUS_OK, STATUS_STROKE
 
 
 @njit(cache=True)

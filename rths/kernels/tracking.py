@@ -17,11 +17,7 @@ from .inverse_model import im_apply
 from .kalman import kf_update
 from .plant import damper_force, plant_tick
 
-STATUS_OK = 0
-STATUS_NONFINITE = 1  # a command or plant state became NaN/inf
-STATUS_STROKE = 2  # the piston left the stroke limit
-STATUS_BOUND = 3  # a NS floor displacement beyond the structure's bound
-STATUS_ERROR = 4  # the tracking error |d - d^m| beyond its bound
+from .status import STATUS_BOUND, STATUS_ERROR, STATUS_NONFINITE, STATUS_OK, STATUS_STROKE  # noqa: F401
 
 PLANT_SERVO = 0  # the servo-hydraulic actuator of model-spec 1 (RK4 sub-stepped)
 PLANT_IDEAL = 1  # an ideal actuator: x(t_k+1) = d^c_k, moving linearly over the tick
