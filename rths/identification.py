@@ -22,6 +22,7 @@ from scipy.optimize import least_squares
 
 from .controllers import NoneController
 from .indicators import IndicatorSettings, tracking_indicators
+from .kernels.correlation import lag_products
 from .kernels.kalman import kf_pass
 from .kernels.open_loop import run_open_loop
 from .nominal import inverse_coefficients
@@ -356,15 +357,14 @@ def delay_by_correlation(test: DelayTest, fs, plant=PlantParams(), substeps=2):
         return float("nan"), float("nan")
     j1 = tracking_indicators(res.d, res.dm, fs, IndicatorSettings())["j1_delay_ms"]
     h = int(round(j1 * 1e-3 * fs))
-    n = len(res.d)
-
-    def corr(lag):
-        return float(np.dot(res.d[: n - lag], res.dm[lag:])) if lag >= 0 else float(np.dot(res.d[-lag:], res.dm[: n + lag]))
-
-    c_m, c_0, c_p = corr(h - 1), corr(h), corr(h + 1)
+    # the same lagged products that J1 maximised, at h - 1, h, h + 1
+    L = abs(h) + 1
+    sums = np.empty(2 * L + 1)
+    lag_products(np.ascontiguousarray(res.d), np.ascontiguousarray(res.dm), L, sums)
+    c_m, c_0, c_p = sums[h - 1 + L], sums[h + L], sums[h + 1 + L]
     den = c_m - 2 * c_0 + c_p
     frac = 0.5 * (c_m - c_p) / den if den != 0 else 0.0
-    return j1, 1e3 * (h + frac) / fs
+    return j1, float(1e3 * (h + frac) / fs)
 
 
 # --------------------------------------------------------------------------------------------
