@@ -126,6 +126,29 @@ def _consts_of_lane(P, m):
 _derivs_inline = njit(cache=True, inline="always")(getattr(plant_derivs, "py_func", plant_derivs))  # plain under NUMBA_DISABLE_JIT
 
 
+@njit(cache=True, inline="always")
+def _middle_stage(X, P, dc, alive, W, step):
+    """RK4's stage 2 or 3 across the lanes: k = f(X + previous step * previous k), the sum
+    W[:, 1] += 2 k, the next stage's argument W[:, 0] = X + step * k."""
+    for m in range(X.shape[0]):
+        if alive[m]:
+            Pm = _consts_of_lane(P, m)
+            k0, k1, k2, k3, k4, k5 = _derivs_inline(W[m, 0, 0], W[m, 0, 1], W[m, 0, 2], W[m, 0, 3], W[m, 0, 4],
+                                                    W[m, 0, 5], dc[m], Pm)
+            W[m, 1, 0] = W[m, 1, 0] + 2.0 * k0
+            W[m, 1, 1] = W[m, 1, 1] + 2.0 * k1
+            W[m, 1, 2] = W[m, 1, 2] + 2.0 * k2
+            W[m, 1, 3] = W[m, 1, 3] + 2.0 * k3
+            W[m, 1, 4] = W[m, 1, 4] + 2.0 * k4
+            W[m, 1, 5] = W[m, 1, 5] + 2.0 * k5
+            W[m, 0, 0] = X[m, 0] + step * k0
+            W[m, 0, 1] = X[m, 1] + step * k1
+            W[m, 0, 2] = X[m, 2] + step * k2
+            W[m, 0, 3] = X[m, 3] + step * k3
+            W[m, 0, 4] = X[m, 4] + step * k4
+            W[m, 0, 5] = X[m, 5] + step * k5
+
+
 @njit(cache=True)
 def plant_tick_lanes(X, P, dc, alive, n_sub, h, W):
     """:func:`plant_tick` for every alive lane of an ensemble, stage by stage across the lanes.
@@ -157,38 +180,8 @@ def plant_tick_lanes(X, P, dc, alive, n_sub, h, W):
                 W[m, 0, 3] = X[m, 3] + hh * a3
                 W[m, 0, 4] = X[m, 4] + hh * a4
                 W[m, 0, 5] = X[m, 5] + hh * a5
-        for m in range(M):
-            if alive[m]:
-                Pm = _consts_of_lane(P, m)
-                b0, b1, b2, b3, b4, b5 = _derivs_inline(W[m, 0, 0], W[m, 0, 1], W[m, 0, 2], W[m, 0, 3], W[m, 0, 4], W[m, 0, 5], dc[m], Pm)
-                W[m, 1, 0] = W[m, 1, 0] + 2.0 * b0
-                W[m, 1, 1] = W[m, 1, 1] + 2.0 * b1
-                W[m, 1, 2] = W[m, 1, 2] + 2.0 * b2
-                W[m, 1, 3] = W[m, 1, 3] + 2.0 * b3
-                W[m, 1, 4] = W[m, 1, 4] + 2.0 * b4
-                W[m, 1, 5] = W[m, 1, 5] + 2.0 * b5
-                W[m, 0, 0] = X[m, 0] + hh * b0
-                W[m, 0, 1] = X[m, 1] + hh * b1
-                W[m, 0, 2] = X[m, 2] + hh * b2
-                W[m, 0, 3] = X[m, 3] + hh * b3
-                W[m, 0, 4] = X[m, 4] + hh * b4
-                W[m, 0, 5] = X[m, 5] + hh * b5
-        for m in range(M):
-            if alive[m]:
-                Pm = _consts_of_lane(P, m)
-                c0, c1, c2, c3, c4, c5 = _derivs_inline(W[m, 0, 0], W[m, 0, 1], W[m, 0, 2], W[m, 0, 3], W[m, 0, 4], W[m, 0, 5], dc[m], Pm)
-                W[m, 1, 0] = W[m, 1, 0] + 2.0 * c0
-                W[m, 1, 1] = W[m, 1, 1] + 2.0 * c1
-                W[m, 1, 2] = W[m, 1, 2] + 2.0 * c2
-                W[m, 1, 3] = W[m, 1, 3] + 2.0 * c3
-                W[m, 1, 4] = W[m, 1, 4] + 2.0 * c4
-                W[m, 1, 5] = W[m, 1, 5] + 2.0 * c5
-                W[m, 0, 0] = X[m, 0] + h * c0
-                W[m, 0, 1] = X[m, 1] + h * c1
-                W[m, 0, 2] = X[m, 2] + h * c2
-                W[m, 0, 3] = X[m, 3] + h * c3
-                W[m, 0, 4] = X[m, 4] + h * c4
-                W[m, 0, 5] = X[m, 5] + h * c5
+        _middle_stage(X, P, dc, alive, W, hh)
+        _middle_stage(X, P, dc, alive, W, h)
         for m in range(M):
             if alive[m]:
                 Pm = _consts_of_lane(P, m)
