@@ -19,6 +19,7 @@ from naive import NaivePlant, bouc_wen, plant_rhs, rk4_tick
 from rths.indicators import tracking_indicators
 from rths.blocks.kernels.plant import bouc_wen_rate, damper_force, plant_advance, plant_derivs
 from rths.plant import (
+    PlantConsts,
     ActuatorParams,
     DamperParams,
     PlantParams,
@@ -367,3 +368,42 @@ def test_default_substep_count_is_converged():
         j2 = [tracking_indicators(d, simulate_tracking(d, FS, substeps=m, **ctrl).dm, FS)["j2_nrms_pct"]
               for m in (n, 4 * n)]
         assert abs(j2[0] - j2[1]) < 1e-3 * j2[1], j2
+
+
+def _lane_states(rng, M):
+    """M states, some on or beyond the spool stops and some with |p_L| above the supply pressure
+    (every branch of the right-hand side taken)."""
+    X = np.array([random_state(rng) for _ in range(M)])
+    X[0, 1], X[1, 1] = 2.79e-3, -2.79e-3  # at the stops
+    X[2, 1], X[2, 2] = 2.0e-3, 2.5e7  # the load pressure beyond the supply: no flow
+    X[3, 1] = 0.0
+    return X
+
+
+def test_the_vectorised_rhs_equals_plant_derivs_bit_for_bit(rng):
+    from rths.blocks.kernels.plant import _derivs_n2
+
+    for case in range(50):
+        P = plant_consts(PlantParams(actuator={"m": 80.0 + case}, damper={"i": 0.1 * case}))
+        for s in _lane_states(rng, 8):
+            xc = float(rng.normal(0.0, 5e-3))
+            assert _derivs_n2(*s, xc, *P[:17], *P[18:]) == plant_derivs(*s, xc, P)
+
+
+@pytest.mark.parametrize("M, n_bw", [(8, 2.0), (5, 2.0), (13, 2.0), (8, 1.5)])
+def test_plant_tick_lanes_equals_plant_advance_lane_by_lane(rng, M, n_bw):
+    # full blocks, a padded block, a block and a half; an exponent that is not 2 (the scalar path)
+    from rths.blocks.kernels.plant import LANE_WORK, plant_tick_lanes
+
+    P = np.array([plant_consts(PlantParams(actuator={"m": float(rng.uniform(60, 100))},
+                                           damper={"i": float(rng.uniform(0, 2)), "n": n_bw})) for _ in range(M)])
+    X = _lane_states(rng, M)
+    alive = rng.uniform(size=M) > 0.2
+    alive[0] = True
+    dc = rng.normal(0.0, 5e-3, M)
+    expect = X.copy()
+    for m in range(M):
+        if alive[m]:
+            plant_advance(expect[m], dc[m], 2, 1.0 / 2048, PlantConsts(*P[m]))
+    plant_tick_lanes(X, P, dc, alive, 2, 1.0 / 2048, np.zeros(LANE_WORK))
+    np.testing.assert_array_equal(X, expect)  # dead lanes untouched, live ones bit-identical

@@ -10,7 +10,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..kernels.frame import bouc_wen_advance
-from ..kernels.plant import damper_force, plant_tick, plant_tick_lanes
+from ..kernels.plant import LANE_WORK, damper_force, plant_tick, plant_tick_lanes
 from ...plant import PlantConsts, PlantParams, plant_consts
 from ..protocol import PlantBlock
 
@@ -20,7 +20,7 @@ class ServoState(NamedTuple):
     x: np.ndarray  # (6,) q_p, x_v, p_L, x, v, E_v
     n_sub: int  # RK4 sub-steps per tick
     h: float  # sub-step [s]
-    work: np.ndarray  # (2, 6) an ensemble's RK4 work (stage arguments and sums), per lane
+    work: np.ndarray  # (LANE_WORK,) an ensemble's work (plant_tick_lanes), one per lane; lane 0's is used
 
 
 class ServoHydraulicBlock(PlantBlock):
@@ -33,7 +33,7 @@ class ServoHydraulicBlock(PlantBlock):
     @staticmethod
     def setup(params, ctx):
         return ServoState(plant_consts(params), np.zeros(6), int(ctx.substeps), 1.0 / (ctx.fs * ctx.substeps),
-                          np.zeros((2, 6)))
+                          np.zeros(LANE_WORK))
 
     @staticmethod
     def output(s):
@@ -48,7 +48,7 @@ class ServoHydraulicBlock(PlantBlock):
     def step_lanes(s, k, dc, alive):
         # an ensemble: every field holds all lanes; the lanes share n_sub and h (the runner
         # groups runs by sub-steps and rate)
-        plant_tick_lanes(s.x, s.P, dc, alive, s.n_sub[0], s.h[0], s.work)
+        plant_tick_lanes(s.x, s.P, dc, alive, s.n_sub[0], s.h[0], s.work[0])
 
 
 class IdealState(NamedTuple):

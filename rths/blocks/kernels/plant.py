@@ -122,40 +122,87 @@ def _consts_of_lane(P, m):
                        P[m, 19])
 
 
-# the same right-hand side, inlined into the lane loop (the same source, so the same arithmetic)
-_derivs_inline = njit(cache=True, inline="always")(getattr(plant_derivs, "py_func", plant_derivs))  # plain under NUMBA_DISABLE_JIT
+# ---- ensembles: blocks of LANE_BLOCK lanes, structure of arrays, vectorised across lanes ----
+
+LANE_BLOCK = 8
+"""Lanes a SIMD block of :func:`plant_tick_lanes` holds (two 4-wide AVX2 vectors, one 8-wide)."""
+_N_STATE, _N_CONSTS = 6, 20
+_ROW_XC = _N_STATE + _N_CONSTS  # the block's rows: 6 states, 20 constants, the held command
+LANE_WORK = (_ROW_XC + 1) * LANE_BLOCK
+"""Values of the work array :func:`plant_tick_lanes` needs."""
 
 
-@njit(cache=True, inline="always")
-def _middle_stage(X, P, dc, alive, W, step):
-    """RK4's stage 2 or 3 across the lanes: k = f(X + previous step * previous k), the sum
-    W[:, 1] += 2 k, the next stage's argument W[:, 0] = X + step * k."""
-    for m in range(X.shape[0]):
-        if alive[m]:
-            Pm = _consts_of_lane(P, m)
-            k0, k1, k2, k3, k4, k5 = _derivs_inline(W[m, 0, 0], W[m, 0, 1], W[m, 0, 2], W[m, 0, 3], W[m, 0, 4],
-                                                    W[m, 0, 5], dc[m], Pm)
-            W[m, 1, 0] = W[m, 1, 0] + 2.0 * k0
-            W[m, 1, 1] = W[m, 1, 1] + 2.0 * k1
-            W[m, 1, 2] = W[m, 1, 2] + 2.0 * k2
-            W[m, 1, 3] = W[m, 1, 3] + 2.0 * k3
-            W[m, 1, 4] = W[m, 1, 4] + 2.0 * k4
-            W[m, 1, 5] = W[m, 1, 5] + 2.0 * k5
-            W[m, 0, 0] = X[m, 0] + step * k0
-            W[m, 0, 1] = X[m, 1] + step * k1
-            W[m, 0, 2] = X[m, 2] + step * k2
-            W[m, 0, 3] = X[m, 3] + step * k3
-            W[m, 0, 4] = X[m, 4] + step * k4
-            W[m, 0, 5] = X[m, 5] + step * k5
+@njit(cache=True, inline="always", error_model="numpy")
+def _derivs_n2(qp, xv, pL, x, v, E, xc, gp_cf, gd_cf, x_vmax, K_vp, tau_vp, A_v, K3, K_v, p_s, C_l, K_a, A, m,
+               c_p, C_bw, beta, gamma, zeta, lam):
+    """:func:`plant_derivs` for the Bouc-Wen exponent n = 2, operation for operation, with the
+    constants as scalars: branch-free once compiled (selects), so that LLVM vectorises it across
+    lanes. The divisors are positive by validation, so numpy's error model (no zero-division
+    check, which would be a branch) gives the same numbers. tests/test_plant.py compares it with
+    :func:`plant_derivs` bit for bit."""
+    u_sv = gp_cf * (xc - x) - gd_cf * v
+    dqp = (K_vp * (u_sv - K3 * xv) - qp) / tau_vp
+    dxv = qp / A_v
+    if (xv >= x_vmax and dxv > 0.0) or (xv <= -x_vmax and dxv < 0.0):
+        dxv = 0.0
+    sg = 1.0 if xv > 0.0 else (-1.0 if xv < 0.0 else 0.0)
+    arg = 1.0 - sg * pL / p_s
+    if arg < 0.0:
+        arg = 0.0
+    QL = K_v * (xv / x_vmax) * np.sqrt(arg)
+    dpL = (QL - A * v - C_l * pL) / K_a
+    f = zeta * E + lam * v
+    dv = (A * pL - f - c_p * v) / m
+    aE = abs(E)
+    dE = C_bw * v - beta * v * aE * aE - gamma * abs(v) * aE * E
+    return dqp, dxv, dpL, v, dv, dE
+
+
+@njit(cache=True, error_model="numpy")
+def _rk4_block(S, h):
+    """One RK4 sub-step of every lane of a block ``S`` (row r of lane j at ``S[r * LANE_BLOCK + j]``,
+    rows as :data:`_ROW_XC` says), in place: :func:`rk4_substep` with a held command and n = 2."""
+    hh = 0.5 * h
+    h6 = h / 6.0
+    B = LANE_BLOCK
+    for j in range(B):
+        qp, xv, pL, x, v, E = S[j], S[B + j], S[2 * B + j], S[3 * B + j], S[4 * B + j], S[5 * B + j]
+        c = 6 * B + j
+        gp_cf, gd_cf, x_vmax, K_vp, tau_vp = S[c], S[c + B], S[c + 2 * B], S[c + 3 * B], S[c + 4 * B]
+        A_v, K3, K_v, p_s, C_l = S[c + 5 * B], S[c + 6 * B], S[c + 7 * B], S[c + 8 * B], S[c + 9 * B]
+        K_a, A, m, c_p, C_bw = S[c + 10 * B], S[c + 11 * B], S[c + 12 * B], S[c + 13 * B], S[c + 14 * B]
+        beta, gamma, zeta, lam = S[c + 15 * B], S[c + 16 * B], S[c + 18 * B], S[c + 19 * B]
+        xc = S[_ROW_XC * B + j]
+        a0, a1, a2, a3, a4, a5 = _derivs_n2(qp, xv, pL, x, v, E, xc, gp_cf, gd_cf, x_vmax, K_vp, tau_vp, A_v, K3,
+                                            K_v, p_s, C_l, K_a, A, m, c_p, C_bw, beta, gamma, zeta, lam)
+        b0, b1, b2, b3, b4, b5 = _derivs_n2(qp + hh * a0, xv + hh * a1, pL + hh * a2, x + hh * a3, v + hh * a4,
+                                            E + hh * a5, xc, gp_cf, gd_cf, x_vmax, K_vp, tau_vp, A_v, K3, K_v, p_s,
+                                            C_l, K_a, A, m, c_p, C_bw, beta, gamma, zeta, lam)
+        c0, c1, c2, c3, c4, c5 = _derivs_n2(qp + hh * b0, xv + hh * b1, pL + hh * b2, x + hh * b3, v + hh * b4,
+                                            E + hh * b5, xc, gp_cf, gd_cf, x_vmax, K_vp, tau_vp, A_v, K3, K_v, p_s,
+                                            C_l, K_a, A, m, c_p, C_bw, beta, gamma, zeta, lam)
+        d0, d1, d2, d3, d4, d5 = _derivs_n2(qp + h * c0, xv + h * c1, pL + h * c2, x + h * c3, v + h * c4,
+                                            E + h * c5, xc, gp_cf, gd_cf, x_vmax, K_vp, tau_vp, A_v, K3, K_v, p_s,
+                                            C_l, K_a, A, m, c_p, C_bw, beta, gamma, zeta, lam)
+        qp += h6 * (a0 + 2.0 * b0 + 2.0 * c0 + d0)
+        xv += h6 * (a1 + 2.0 * b1 + 2.0 * c1 + d1)
+        pL += h6 * (a2 + 2.0 * b2 + 2.0 * c2 + d2)
+        x += h6 * (a3 + 2.0 * b3 + 2.0 * c3 + d3)
+        v += h6 * (a4 + 2.0 * b4 + 2.0 * c4 + d4)
+        E += h6 * (a5 + 2.0 * b5 + 2.0 * c5 + d5)
+        xv = x_vmax if xv > x_vmax else (-x_vmax if xv < -x_vmax else xv)  # the spool's stops
+        S[j], S[B + j], S[2 * B + j], S[3 * B + j], S[4 * B + j], S[5 * B + j] = qp, xv, pL, x, v, E
 
 
 @njit(cache=True)
 def plant_tick_lanes(X, P, dc, alive, n_sub, h, W):
-    """:func:`plant_tick` for every alive lane of an ensemble, stage by stage across the lanes.
+    """:func:`plant_tick` for every alive lane of an ensemble, bit-identical to it lane by lane.
 
-    Each lane's arithmetic is :func:`rk4_substep`'s, operation for operation (so the results are
-    bit-identical); what changes is the order across lanes: stage 1 of every lane, then stage 2
-    ..., so that independent lanes fill the pipeline that one lane's dependent chain leaves idle.
+    Lanes go in blocks of :data:`LANE_BLOCK`, each copied into ``W`` as a structure of arrays so
+    that LLVM vectorises the RK4 sub-step across the block's lanes (one lane is a dependent chain;
+    eight side by side fill the SIMD lanes and the pipeline). A short block is padded with its
+    first lane; lanes that are not alive are computed but not stored. A lane whose Bouc-Wen
+    exponent is not 2 (a ``pow``, which does not vectorise) takes :func:`plant_tick` itself.
 
     Parameters
     ----------
@@ -163,36 +210,32 @@ def plant_tick_lanes(X, P, dc, alive, n_sub, h, W):
     P : (M, 20) the lanes' PlantConsts, stacked.
     dc : (M,) commands held over the tick; alive : (M,) bool, lanes still running.
     n_sub, h : sub-steps per tick and their length [s] (the same for every lane).
-    W : (M, 2, 6) work: the stage arguments and the RK4 sums of each lane.
+    W : (LANE_WORK,) work.
     """
     M = X.shape[0]
-    hh = 0.5 * h
-    h6 = h / 6.0
-    for _ in range(n_sub):
-        for m in range(M):
-            if alive[m]:
-                Pm = _consts_of_lane(P, m)
-                a0, a1, a2, a3, a4, a5 = _derivs_inline(X[m, 0], X[m, 1], X[m, 2], X[m, 3], X[m, 4], X[m, 5], dc[m], Pm)
-                W[m, 1, 0], W[m, 1, 1], W[m, 1, 2], W[m, 1, 3], W[m, 1, 4], W[m, 1, 5] = a0, a1, a2, a3, a4, a5
-                W[m, 0, 0] = X[m, 0] + hh * a0
-                W[m, 0, 1] = X[m, 1] + hh * a1
-                W[m, 0, 2] = X[m, 2] + hh * a2
-                W[m, 0, 3] = X[m, 3] + hh * a3
-                W[m, 0, 4] = X[m, 4] + hh * a4
-                W[m, 0, 5] = X[m, 5] + hh * a5
-        _middle_stage(X, P, dc, alive, W, hh)
-        _middle_stage(X, P, dc, alive, W, h)
-        for m in range(M):
-            if alive[m]:
-                Pm = _consts_of_lane(P, m)
-                d0, d1, d2, d3, d4, d5 = _derivs_inline(W[m, 0, 0], W[m, 0, 1], W[m, 0, 2], W[m, 0, 3], W[m, 0, 4], W[m, 0, 5], dc[m], Pm)
-                X[m, 0] += h6 * (W[m, 1, 0] + d0)
-                X[m, 1] += h6 * (W[m, 1, 1] + d1)
-                X[m, 2] += h6 * (W[m, 1, 2] + d2)
-                X[m, 3] += h6 * (W[m, 1, 3] + d3)
-                X[m, 4] += h6 * (W[m, 1, 4] + d4)
-                X[m, 5] += h6 * (W[m, 1, 5] + d5)
-                if X[m, 1] > Pm.x_vmax:
-                    X[m, 1] = Pm.x_vmax
-                elif X[m, 1] < -Pm.x_vmax:
-                    X[m, 1] = -Pm.x_vmax
+    B = LANE_BLOCK
+    for base in range(0, M, B):
+        n = min(B, M - base)
+        vector = True
+        for j in range(n):
+            if P[base + j, 17] != 2.0:
+                vector = False
+        if not vector:
+            for m in range(base, base + n):
+                if alive[m]:
+                    X[m, 0], X[m, 1], X[m, 2], X[m, 3], X[m, 4], X[m, 5] = plant_tick(
+                        X[m, 0], X[m, 1], X[m, 2], X[m, 3], X[m, 4], X[m, 5], dc[m], n_sub, h, _consts_of_lane(P, m))
+            continue
+        for j in range(B):
+            m = base + j if j < n else base
+            for i in range(_N_STATE):
+                W[i * B + j] = X[m, i]
+            for i in range(_N_CONSTS):
+                W[(_N_STATE + i) * B + j] = P[m, i]
+            W[_ROW_XC * B + j] = dc[m]
+        for _ in range(n_sub):
+            _rk4_block(W, h)
+        for j in range(n):
+            if alive[base + j]:
+                for i in range(_N_STATE):
+                    X[base + j, i] = W[i * B + j]
