@@ -405,5 +405,5 @@ def test_plant_tick_lanes_equals_plant_advance_lane_by_lane(rng, M, n_bw):
     for m in range(M):
         if alive[m]:
             plant_advance(expect[m], dc[m], 2, 1.0 / 2048, PlantConsts(*P[m]))
-    plant_tick_lanes(X, P, dc, alive, 2, 1.0 / 2048, np.zeros(LANE_WORK))
+    plant_tick_lanes(X, P, dc, alive, 2, 1.0 / 2048, np.zeros((M, LANE_WORK)), True)
     np.testing.assert_array_equal(X, expect)  # dead lanes untouched, live ones bit-identical

@@ -20,7 +20,7 @@ class ServoState(NamedTuple):
     x: np.ndarray  # (6,) q_p, x_v, p_L, x, v, E_v
     n_sub: int  # RK4 sub-steps per tick
     h: float  # sub-step [s]
-    work: np.ndarray  # (LANE_WORK,) an ensemble's work (plant_tick_lanes), one per lane; lane 0's is used
+    work: np.ndarray  # (LANE_WORK,) an ensemble's work (plant_tick_lanes), one row per lane
 
 
 class ServoHydraulicBlock(PlantBlock):
@@ -48,7 +48,7 @@ class ServoHydraulicBlock(PlantBlock):
     def step_lanes(s, k, dc, alive):
         # an ensemble: every field holds all lanes; the lanes share n_sub and h (the runner
         # groups runs by sub-steps and rate)
-        plant_tick_lanes(s.x, s.P, dc, alive, s.n_sub[0], s.h[0], s.work[0])
+        plant_tick_lanes(s.x, s.P, dc, alive, s.n_sub[0], s.h[0], s.work, k == 0)
 
 
 class IdealState(NamedTuple):

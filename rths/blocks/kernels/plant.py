@@ -195,7 +195,7 @@ def _rk4_block(S, h):
 
 
 @njit(cache=True)
-def plant_tick_lanes(X, P, dc, alive, n_sub, h, W):
+def plant_tick_lanes(X, P, dc, alive, n_sub, h, W, first):
     """:func:`plant_tick` for every alive lane of an ensemble, bit-identical to it lane by lane.
 
     Lanes go in blocks of :data:`LANE_BLOCK`, each copied into ``W`` as a structure of arrays so
@@ -203,6 +203,7 @@ def plant_tick_lanes(X, P, dc, alive, n_sub, h, W):
     eight side by side fill the SIMD lanes and the pipeline). A short block is padded with its
     first lane; lanes that are not alive are computed but not stored. A lane whose Bouc-Wen
     exponent is not 2 (a ``pow``, which does not vectorise) takes :func:`plant_tick` itself.
+    The constants are copied in on the first tick only: block b keeps its own in ``W[b]``.
 
     Parameters
     ----------
@@ -210,7 +211,8 @@ def plant_tick_lanes(X, P, dc, alive, n_sub, h, W):
     P : (M, 20) the lanes' PlantConsts, stacked.
     dc : (M,) commands held over the tick; alive : (M,) bool, lanes still running.
     n_sub, h : sub-steps per tick and their length [s] (the same for every lane).
-    W : (LANE_WORK,) work.
+    W : (M, LANE_WORK) work, one row per lane (block b uses row b).
+    first : bool, the first tick of the run (the blocks' constants are copied in).
     """
     M = X.shape[0]
     B = LANE_BLOCK
@@ -226,16 +228,18 @@ def plant_tick_lanes(X, P, dc, alive, n_sub, h, W):
                     X[m, 0], X[m, 1], X[m, 2], X[m, 3], X[m, 4], X[m, 5] = plant_tick(
                         X[m, 0], X[m, 1], X[m, 2], X[m, 3], X[m, 4], X[m, 5], dc[m], n_sub, h, _consts_of_lane(P, m))
             continue
+        Wb = W[base // B]
         for j in range(B):
             m = base + j if j < n else base
             for i in range(_N_STATE):
-                W[i * B + j] = X[m, i]
-            for i in range(_N_CONSTS):
-                W[(_N_STATE + i) * B + j] = P[m, i]
-            W[_ROW_XC * B + j] = dc[m]
+                Wb[i * B + j] = X[m, i]
+            if first:
+                for i in range(_N_CONSTS):
+                    Wb[(_N_STATE + i) * B + j] = P[m, i]
+            Wb[_ROW_XC * B + j] = dc[m]
         for _ in range(n_sub):
-            _rk4_block(W, h)
+            _rk4_block(Wb, h)
         for j in range(n):
             if alive[base + j]:
                 for i in range(_N_STATE):
-                    X[base + j, i] = W[i * B + j]
+                    X[base + j, i] = Wb[i * B + j]
