@@ -9,6 +9,7 @@ from scipy import signal as sps
 from scipy.linalg import expm
 
 import naive_silva2020 as nv
+from rths.blocks.builtin.silva2020 import silva2020_consts
 from rths.blocks.kernels.silva2020 import convert
 from rths.blocks.user import UserBlockSpec, resolve_block
 from rths.controllers import NoneController
@@ -300,3 +301,33 @@ def test_benchmark_compositions_in_lanes_equal_their_single_loops(rng):
             assert alone.status == lane.status == "ok", ctrl.type
             for name in ("d", "dc", "dm", "force", "xhat", "ns_floors"):
                 np.testing.assert_array_equal(getattr(lane, name), getattr(alone, name), err_msg=f"{ctrl.type} {name}")
+
+
+def test_the_vectorised_plant_lanes_equal_single_runs_with_saturation_and_mixed_substeps(rng):
+    """Ten lanes (a full block and a padded one), the force saturated, and runs whose own
+    ``silva2020.substeps`` differ in one chunk (that block takes the scalar path): bit for bit."""
+    from rths.blocks.run import run_lanes
+    from rths.simulate import prepare_tracking
+
+    d = 0.012 * np.sin(2 * np.pi * 3.0 * np.arange(1500) / FS)  # beyond 8900 N / k_e: saturates
+    prepared = []
+    for i in range(10):
+        sil = {"k_e": float(1.19e6 + 5e4 * rng.standard_normal()), "b1": float(425 + 3.3 * rng.standard_normal())}
+        if i in (3, 9):  # in each block, one lane with its own sub-steps
+            sil["substeps"] = 3
+        prepared.append(prepare_tracking(d, FS, NoneController(type="none"), PlantParams(model="silva2020", silva2020=sil), 2))
+    for pr, loop in zip(prepared, run_lanes(prepared)):
+        alone, lane = pr.run(), pr.finish(loop)
+        assert alone.status == lane.status == "ok"
+        assert np.max(np.abs(alone.force)) >= 8899.0  # saturated
+        for name in ("dc", "dm", "force"):
+            np.testing.assert_array_equal(getattr(lane, name), getattr(alone, name), err_msg=name)
+
+
+def test_the_vectorised_rhs_equals_silva2020_rhs_bit_for_bit(rng):
+    from rths.blocks.kernels.silva2020 import _rhs_scalars, silva2020_rhs
+
+    for _ in range(200):
+        p = silva2020_consts(Silva2020Params(k_e=float(rng.uniform(5e5, 2e6)), a3=float(rng.uniform(1, 5))))
+        xv, xvd, F, x, v, u = rng.normal(size=6) * np.array([1e-3, 1.0, 1e4, 1e-2, 0.5, 1e-2])
+        assert _rhs_scalars(xv, xvd, F, x, v, u, *p) == silva2020_rhs(xv, xvd, F, x, v, u, p)

@@ -9,7 +9,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..kernels.silva2020 import Silva2020Consts, silva2020_tick, specimen_force
+from ..kernels.silva2020 import LANE_WORK, Silva2020Consts, silva2020_tick, silva2020_tick_lanes, specimen_force
 from ...plant import PlantParams
 from ..protocol import PlantBlock
 
@@ -26,6 +26,7 @@ class Silva2020State(NamedTuple):
     x: np.ndarray  # (5,) xv, xv', F, x, x'
     n_sub: int
     h: float  # sub-step [s]
+    work: np.ndarray  # (LANE_WORK,) an ensemble's work (silva2020_tick_lanes), one row per lane
 
 
 class Silva2020Block(PlantBlock):
@@ -39,7 +40,8 @@ class Silva2020Block(PlantBlock):
     def setup(params, ctx):
         p = params.silva2020
         n_sub = int(p.substeps if p.substeps is not None else ctx.substeps)
-        return Silva2020State(silva2020_consts(p), np.zeros(5), n_sub, 1.0 / (ctx.fs * n_sub))
+        return Silva2020State(silva2020_consts(p), np.zeros(5), n_sub, 1.0 / (ctx.fs * n_sub),
+                              np.zeros(LANE_WORK))
 
     @staticmethod
     def output(s):
@@ -49,6 +51,12 @@ class Silva2020Block(PlantBlock):
     def step(s, k, dc):
         s.x[0], s.x[1], s.x[2], s.x[3], s.x[4] = silva2020_tick(s.x[0], s.x[1], s.x[2], s.x[3], s.x[4], dc, s.n_sub,
                                                                 s.h, s.P)
+
+    @staticmethod
+    def step_lanes(s, k, dc, alive):
+        # an ensemble: every field holds all lanes (n_sub and h one per lane: silva2020.substeps
+        # may differ between the runs of a chunk)
+        silva2020_tick_lanes(s.x, s.P, dc, alive, s.n_sub, s.h, s.work, k == 0)
 
 
 BLOCKS = {b.name: b for b in (Silva2020Block,)}

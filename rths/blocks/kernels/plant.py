@@ -16,6 +16,7 @@ with ``n_sub`` fixed RK4 sub-steps. ``P`` is a :class:`rths.plant.PlantConsts`.
 import numpy as np
 from ...plant import PlantConsts
 from . import njit
+from .lanes import LANE_BLOCK, block_in, block_out, lane_work
 
 
 @njit(cache=True)
@@ -124,12 +125,10 @@ def _consts_of_lane(P, m):
 
 # ---- ensembles: blocks of LANE_BLOCK lanes, structure of arrays, vectorised across lanes ----
 
-LANE_BLOCK = 8
-"""Lanes a SIMD block of :func:`plant_tick_lanes` holds (two 4-wide AVX2 vectors, one 8-wide)."""
 _N_STATE, _N_CONSTS = 6, 20
-_ROW_XC = _N_STATE + _N_CONSTS  # the block's rows: 6 states, 20 constants, the held command
-LANE_WORK = (_ROW_XC + 1) * LANE_BLOCK
-"""Values of the work array :func:`plant_tick_lanes` needs."""
+_ROW_XC = _N_STATE + _N_CONSTS  # the block's rows (rths.blocks.kernels.lanes): 6 states, 20 constants, the command
+LANE_WORK = lane_work(_N_STATE, _N_CONSTS)
+"""Values of a work row of :func:`plant_tick_lanes`."""
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -198,7 +197,7 @@ def _rk4_block(S, h):
 def plant_tick_lanes(X, P, dc, alive, n_sub, h, W, first):
     """:func:`plant_tick` for every alive lane of an ensemble, bit-identical to it lane by lane.
 
-    Lanes go in blocks of :data:`LANE_BLOCK`, each copied into ``W`` as a structure of arrays so
+    Lanes go in blocks of ``LANE_BLOCK``, each copied into ``W`` as a structure of arrays so
     that LLVM vectorises the RK4 sub-step across the block's lanes (one lane is a dependent chain;
     eight side by side fill the SIMD lanes and the pipeline). A short block is padded with its
     first lane; lanes that are not alive are computed but not stored. A lane whose Bouc-Wen
@@ -229,17 +228,7 @@ def plant_tick_lanes(X, P, dc, alive, n_sub, h, W, first):
                         X[m, 0], X[m, 1], X[m, 2], X[m, 3], X[m, 4], X[m, 5], dc[m], n_sub, h, _consts_of_lane(P, m))
             continue
         Wb = W[base // B]
-        for j in range(B):
-            m = base + j if j < n else base
-            for i in range(_N_STATE):
-                Wb[i * B + j] = X[m, i]
-            if first:
-                for i in range(_N_CONSTS):
-                    Wb[(_N_STATE + i) * B + j] = P[m, i]
-            Wb[_ROW_XC * B + j] = dc[m]
+        block_in(Wb, X, P, dc, base, n, first)
         for _ in range(n_sub):
             _rk4_block(Wb, h)
-        for j in range(n):
-            if alive[base + j]:
-                for i in range(_N_STATE):
-                    X[base + j, i] = Wb[i * B + j]
+        block_out(Wb, X, alive, base, n)

@@ -10,6 +10,7 @@ import math
 from typing import NamedTuple
 
 from . import njit
+from .lanes import LANE_BLOCK, block_in, block_out, lane_work
 
 
 class Silva2020Consts(NamedTuple):
@@ -55,6 +56,78 @@ def silva2020_tick(xv, xvd, F, x, v, u, n_sub, h, P):
         x += c * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3])
         v += c * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4])
     return xv, xvd, F, x, v
+
+
+# ---- ensembles: blocks of LANE_BLOCK lanes, vectorised across lanes (rths.blocks.kernels.lanes) ----
+
+_N_STATE, _N_CONSTS = 5, 10
+LANE_WORK = lane_work(_N_STATE, _N_CONSTS)
+"""Values of a work row of :func:`silva2020_tick_lanes`."""
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _rhs_scalars(xv, xvd, F, x, v, u, gain, a1b0, a2, b1, b2, a3, m_e, c_e, k_e, f_max):
+    """:func:`silva2020_rhs` operation for operation with the constants as scalars (m_e > 0 by
+    validation, so numpy's error model, without the zero-division branch, gives the same numbers)."""
+    e = gain * u - x
+    acc = (min(max(F, -f_max), f_max) - c_e * v - k_e * x) / m_e
+    return xvd, a1b0 * e - b1 * xvd - b2 * xv, xv - a3 * F - a2 * v, v, acc
+
+
+@njit(cache=True, error_model="numpy")
+def _rk4_block(S, h):
+    """One RK4 sub-step of every lane of a block ``S``, in place: :func:`silva2020_tick`'s."""
+    B = LANE_BLOCK
+    c = h / 6.0
+    for j in range(B):
+        xv, xvd, F, x, v = S[j], S[B + j], S[2 * B + j], S[3 * B + j], S[4 * B + j]
+        o = 5 * B + j
+        gain, a1b0, a2, b1, b2 = S[o], S[o + B], S[o + 2 * B], S[o + 3 * B], S[o + 4 * B]
+        a3, m_e, c_e, k_e, f_max = S[o + 5 * B], S[o + 6 * B], S[o + 7 * B], S[o + 8 * B], S[o + 9 * B]
+        u = S[15 * B + j]
+        p1, q1, r1, s1, t1 = _rhs_scalars(xv, xvd, F, x, v, u, gain, a1b0, a2, b1, b2, a3, m_e, c_e, k_e, f_max)
+        p2, q2, r2, s2, t2 = _rhs_scalars(xv + 0.5 * h * p1, xvd + 0.5 * h * q1, F + 0.5 * h * r1, x + 0.5 * h * s1,
+                                          v + 0.5 * h * t1, u, gain, a1b0, a2, b1, b2, a3, m_e, c_e, k_e, f_max)
+        p3, q3, r3, s3, t3 = _rhs_scalars(xv + 0.5 * h * p2, xvd + 0.5 * h * q2, F + 0.5 * h * r2, x + 0.5 * h * s2,
+                                          v + 0.5 * h * t2, u, gain, a1b0, a2, b1, b2, a3, m_e, c_e, k_e, f_max)
+        p4, q4, r4, s4, t4 = _rhs_scalars(xv + h * p3, xvd + h * q3, F + h * r3, x + h * s3, v + h * t3, u, gain,
+                                          a1b0, a2, b1, b2, a3, m_e, c_e, k_e, f_max)
+        S[j] = xv + c * (p1 + 2.0 * p2 + 2.0 * p3 + p4)
+        S[B + j] = xvd + c * (q1 + 2.0 * q2 + 2.0 * q3 + q4)
+        S[2 * B + j] = F + c * (r1 + 2.0 * r2 + 2.0 * r3 + r4)
+        S[3 * B + j] = x + c * (s1 + 2.0 * s2 + 2.0 * s3 + s4)
+        S[4 * B + j] = v + c * (t1 + 2.0 * t2 + 2.0 * t3 + t4)
+
+
+@njit(cache=True)
+def silva2020_tick_lanes(X, P, dc, alive, n_sub, h, W, first):
+    """:func:`silva2020_tick` for every alive lane of an ensemble, bit-identical to it lane by lane,
+    in blocks of ``LANE_BLOCK`` vectorised across lanes (as :func:`rths.blocks.kernels.plant.plant_tick_lanes`).
+
+    X : (M, 5) states, overwritten; P : (M, 10) the lanes' Silva2020Consts; dc, alive : (M,);
+    n_sub, h : (M,) each lane's sub-steps and their length (``silva2020.substeps`` may differ
+    between the runs of a chunk: a block whose lanes differ takes :func:`silva2020_tick` lane by
+    lane); W : (M, LANE_WORK) work (block b uses row b); first : the run's first tick.
+    """
+    for base in range(0, X.shape[0], LANE_BLOCK):
+        n = min(LANE_BLOCK, X.shape[0] - base)
+        same = True
+        for m in range(base, base + n):
+            if n_sub[m] != n_sub[base] or h[m] != h[base]:
+                same = False
+        if not same:
+            for m in range(base, base + n):
+                if alive[m]:
+                    X[m, 0], X[m, 1], X[m, 2], X[m, 3], X[m, 4] = silva2020_tick(
+                        X[m, 0], X[m, 1], X[m, 2], X[m, 3], X[m, 4], dc[m], n_sub[m], h[m],
+                        Silva2020Consts(P[m, 0], P[m, 1], P[m, 2], P[m, 3], P[m, 4], P[m, 5], P[m, 6], P[m, 7],
+                                        P[m, 8], P[m, 9]))
+            continue
+        Wb = W[base // LANE_BLOCK]
+        block_in(Wb, X, P, dc, base, n, first)
+        for _ in range(n_sub[base]):
+            _rk4_block(Wb, h[base])
+        block_out(Wb, X, alive, base, n)
 
 
 @njit(cache=True, inline="always")
