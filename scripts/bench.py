@@ -28,7 +28,8 @@ kernel time, interleaved round by round with the vRTHS loop of ``scripts/closed_
 1e-9 m.
 
 Ensembles: 256 perturbed 20 s runs in ensemble mode against the single-run loop and the C
-yardstick (``ensemble_benchmark``); a user's block against the same arithmetic by hand, and its
+yardstick (``ensemble_benchmark``), and on the benchmark plant against the single-run loop
+(``ensemble_benchmark_silva2020``); a user's block against the same arithmetic by hand, and its
 cold compile and warm cache load (``plugin_benchmark``).
 
 usage: python scripts/bench.py [--repeats N] [--quick] [--json PATH] [--sweep-only] [--sweep-runs N] [--ensemble-only]
@@ -369,6 +370,53 @@ def print_ensemble(e):
         print(f"  {name:<32}  {val:>14}  {note}")
 
 
+def ensemble_benchmark_silva2020(runs=ENSEMBLE_RUNS, duration_s=ENSEMBLE_S, chunk=64, repeats=3):
+    """The same throughput on the RTHS benchmark's plant (``silva2020``; b1, b2, a3, k_e drawn per
+    run as the benchmark's uncertainty, the same chirp at the same rate, ``proposed`` with a
+    third-order nominal model like the identified one): ensemble mode against the single-run
+    loop. scripts/closed_loop.c models the servo plant only, so there is no C yardstick here."""
+    from rths.blocks.run import run_lanes
+    from rths.controllers import ProposedController
+    from rths.plant import PlantParams
+    from rths.signals import ChirpSignal
+    from rths.simulate import prepare_tracking
+
+    d = ChirpSignal(type="chirp", f0_hz=0.1, f1_hz=10.0, amplitude_m=5e-3, duration_s=duration_s).generate(FS)
+    rng = np.random.default_rng(2020)
+    spec = ProposedController(type="proposed", nominal={"numerator": [2.7e6], "denominator": [1.0, 275.0, 6.8e4, 2.7e6]})
+    plants = [PlantParams(model="silva2020", silva2020={
+        "b1": float(rng.normal(425, 3.3)), "b2": float(rng.normal(9.9976e4, 3.3e3)),
+        "a3": float(rng.normal(3.3, 1.3)), "k_e": float(rng.normal(1.19e6, 5e4))}) for _ in range(runs)]
+    prepared = [prepare_tracking(d, FS, spec, p, N_SUB) for p in plants]
+    run_lanes(prepared[:chunk])
+    prepared[0].run()
+    t_lanes, t_single = [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        lanes = [r for i in range(0, runs, chunk) for r in run_lanes(prepared[i:i + chunk])]
+        t_lanes.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        singles = [pr.run() for pr in prepared]
+        t_single.append(time.perf_counter() - t0)
+    identical = all(np.array_equal(pr.finish(lo).dm, si.dm) for pr, lo, si in zip(prepared, lanes, singles))
+    lane_s, single_s = min(t_lanes), min(t_single)
+    return {"runs": runs, "duration_s": duration_s, "ok_runs": sum(si.status == "ok" for si in singles),
+            "identical": identical, "ensemble_s": lane_s, "single_s": single_s,
+            "ensemble_runs_per_s": runs / lane_s, "single_runs_per_s": runs / single_s,
+            "ensemble_vs_single": single_s / lane_s}
+
+
+def print_ensemble_silva2020(e):
+    print(f"ensemble, the benchmark plant: {e['runs']} perturbed runs (b1, b2, a3, k_e) of the same chirp, proposed")
+    for name, val, note in [
+        ("ensemble mode", f"{e['ensemble_runs_per_s']:.0f} runs/s", f"{e['ensemble_s']:.2f} s for all; "
+         f"{e['ok_runs']} ok; every lane's d^m equals its single run's: {e['identical']}"),
+        ("single-run loop", f"{e['single_runs_per_s']:.0f} runs/s", f"{e['single_s']:.2f} s"),
+        ("ensemble / single", f"{e['ensemble_vs_single']:.2f}", "no C yardstick for this plant"),
+    ]:
+        print(f"  {name:<32}  {val:>14}  {note}")
+
+
 # ---- a user's block: the docs' example controller against its hand-written twin ----------------
 
 def plugin_benchmark(repeats=5):
@@ -471,11 +519,12 @@ def main():
             args.json.write_text(json.dumps({"sweep": sw}, indent=2) + "\n")
         return
     if args.ensemble_only:
-        en, pl = ensemble_benchmark(), plugin_benchmark()
+        en, es, pl = ensemble_benchmark(), ensemble_benchmark_silva2020(), plugin_benchmark()
         print_ensemble(en)
+        print_ensemble_silva2020(es)
         print_plugin(pl)
         if args.json:
-            args.json.write_text(json.dumps({"ensemble": en, "plugin": pl}, indent=2) + "\n")
+            args.json.write_text(json.dumps({"ensemble": en, "ensemble_silva2020": es, "plugin": pl}, indent=2) + "\n")
         return
 
     repeats = args.repeats or (3 if args.quick else 10)
@@ -674,10 +723,11 @@ def main():
     sw = sweep_benchmark(args.sweep_runs)
     print_sweep(sw)
     fig["sweep"] = sw
-    en, pl = ensemble_benchmark(), plugin_benchmark()
+    en, es, pl = ensemble_benchmark(), ensemble_benchmark_silva2020(), plugin_benchmark()
     print_ensemble(en)
+    print_ensemble_silva2020(es)
     print_plugin(pl)
-    fig["ensemble"], fig["plugin"] = en, pl
+    fig["ensemble"], fig["ensemble_silva2020"], fig["plugin"] = en, es, pl
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(fig, indent=2) + "\n")
