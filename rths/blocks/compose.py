@@ -241,7 +241,7 @@ def _lane_loop(comp, aliases, records):
     """Every lane (run) of a chunk advanced tick by tick, lane after lane: each lane's arithmetic
     is the single loop's, in the same order (results bit-identical); a lane that stops is
     masked out with its status, the others go on. A plant with ``step_lanes`` advances all
-    lanes in one pass (its stages interleaved across lanes)."""
+    lanes in one pass (the servo and benchmark plants: vectorised across lanes)."""
     import typing
 
     def stop(code, who):
