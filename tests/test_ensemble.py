@@ -141,3 +141,52 @@ def test_the_composed_loops_run_as_plain_python_too_and_give_the_same_numbers(tm
         out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, check=True)
         runs[jit] = __import__("json").loads(out.stdout.strip().splitlines()[-1])
     assert runs["0"]["single"] == runs["1"]["single"] == runs["0"]["lanes"] == runs["1"]["lanes"]
+
+
+def test_every_builtin_composition_compiles_its_lane_loop():
+    # a lane loop that does not compile falls back to single runs with the same numbers, which
+    # no bit-for-bit test can see: check that the built-ins never take that path
+    import rths.blocks.run as run
+    from rths.controllers import AtsController, ImController, KfAdcController, NoneController, PeController
+
+    specs = [NoneController(type="none"), ImController(type="im"), PeController(type="pe", delay_ms=20.0),
+             KfAdcController(type="kf_adc", theta0=[2.0, -1.5, 0.8, -0.3]), AemAcController(type="aem_ac"),
+             ProposedController(type="proposed"), AtsController(type="ats")]
+    plants = [PlantParams(), PlantParams(model="ideal"), PlantParams(model="silva2020")]
+    for spec in specs:
+        for plant in plants:
+            prepared = _prepared([spec] * 2, [plant] * 2, seconds=0.1)
+            for pr, loop in zip(prepared, run_lanes(prepared)):
+                np.testing.assert_array_equal(pr.finish(loop).dm, pr.run().dm)
+    assert not run.NO_LANES
+
+
+def test_a_lane_loop_that_does_not_compile_is_tried_once_and_said(monkeypatch):
+    import warnings
+
+    from numba.core.errors import TypingError
+
+    import rths.blocks.run as run
+
+    calls, compiled = [], run.composed_loop
+
+    def broken(comp, lanes=False):  # the lane loop alone does not compile
+        if not lanes:
+            return compiled(comp)
+        calls.append(comp)
+        raise TypingError("Failed in nopython mode pipeline (step: nopython frontend)")
+
+    monkeypatch.setattr(run, "composed_loop", broken)
+    monkeypatch.setattr(run, "NO_LANES", {})
+    prepared = _prepared([ProposedController(type="proposed", kp=1.0 + i) for i in range(12)], [PlantParams()] * 12,
+                         seconds=0.2)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        out = run_lanes(prepared)  # two chunks: 8 + 4 lanes
+    assert len(calls) == 1 and len(run.NO_LANES) == 1
+    assert [str(w.message) for w in caught if "ensemble mode off" in str(w.message)] == [
+        "ensemble mode off for plant servo_hydraulic, controller proposed: its lane loop does not compile "
+        "(Failed in nopython mode pipeline (step: nopython frontend)); its runs go one at a time (the same numbers)"]
+    monkeypatch.undo()
+    for pr, loop in zip(prepared, out):
+        np.testing.assert_array_equal(pr.finish(loop).dm, pr.run().dm)

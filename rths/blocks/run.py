@@ -182,6 +182,31 @@ histories separate memory streams, and the loop slower (measured: 8 lanes 1.4x o
 64 lanes 0.5x)."""
 
 
+NO_LANES = {}
+"""Composition key -> why its ensemble loop does not compile (this process): its runs go one at
+a time, and the compilation is not tried again for every chunk (it takes seconds)."""
+
+
+class _LanesOff(Exception):
+    pass
+
+
+def _lanes_failed(comp, exc):
+    """Remember a lane loop that does not compile, and say so once; a block that raised at run
+    time leaves the ensemble on for the next chunk."""
+    from numba.core.errors import NumbaError
+
+    if isinstance(exc, NumbaError) and comp.key() not in NO_LANES:
+        import re
+        import warnings
+
+        text = re.sub(r"\x1b\[[0-9;]*m", "", str(exc))  # numba colours its messages
+        first = next((line.strip() for line in text.splitlines() if line.strip()), type(exc).__name__)
+        NO_LANES[comp.key()] = first
+        warnings.warn(f"ensemble mode off for {comp.describe()}: its lane loop does not compile ({first}); "
+                      "its runs go one at a time (the same numbers)", RuntimeWarning, stacklevel=3)
+
+
 def run_lanes(prepared):
     """Run :class:`rths.simulate.PreparedRun` s together: those that share a composition, a length,
     a rate, sub-steps and state shapes advance in lock-step in one call of their ensemble loop
@@ -218,12 +243,15 @@ def run_lanes(prepared):
         status, k_stop, culprit = np.zeros(M, np.int64), np.full(M, N, np.int64), np.full(M, -1, np.int64)
         strokes = np.array([prepared[i].stroke_limit for i, _, _ in group], dtype=np.float64)
         errors = np.array([prepared[i].error_limit for i, _, _ in group], dtype=np.float64)
-        loop = composed_loop(comp, lanes=True)
         t0 = perf_counter()
         try:
+            if comp.key() in NO_LANES:
+                raise _LanesOff
+            loop = composed_loop(comp, lanes=True)
             loop(N, M, d, dm, force, dc, strokes, errors, status, k_stop, culprit, np.zeros(M, np.bool_),
                  np.zeros(M), np.zeros(M), *stacked)
-        except Exception:  # noqa: BLE001 - a block raised: run each alone, so that the row names the run
+        except Exception as exc:  # noqa: BLE001 - a block raised: run each alone, so that the row names the run
+            _lanes_failed(comp, exc)
             for i, roles, states in group:
                 out[i] = _run_loaded(prepared[i], roles, [_setup(r, b, p, prepared[i].ctx) for r, b, p in roles])
             continue
