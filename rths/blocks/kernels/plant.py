@@ -129,6 +129,12 @@ _N_STATE, _N_CONSTS = 6, 20
 _ROW_XC = _N_STATE + _N_CONSTS  # the block's rows (rths.blocks.kernels.lanes): 6 states, 20 constants, the command
 LANE_WORK = lane_work(_N_STATE, _N_CONSTS)
 """Values of a work row of :func:`plant_tick_lanes`."""
+# _rk4_block reads the constants' rows by position, and plant_tick_lanes tests n_bw by position
+_CONSTS_ORDER = ("gp_cf", "gd_cf", "x_vmax", "K_vp", "tau_vp", "A_v", "K3", "K_v", "p_s", "C_l", "K_a", "A", "m", "c_p",
+                 "C_bw", "beta", "gamma", "n_bw", "zeta", "lam")
+if PlantConsts._fields != _CONSTS_ORDER:
+    raise ImportError("PlantConsts changed its fields: update _rk4_block and plant_tick_lanes (rows by position)")
+_N_BW = _CONSTS_ORDER.index("n_bw")
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -219,7 +225,7 @@ def plant_tick_lanes(X, P, dc, alive, n_sub, h, W, first):
         n = min(B, M - base)
         vector = True
         for j in range(n):
-            if P[base + j, 17] != 2.0:
+            if P[base + j, _N_BW] != 2.0:
                 vector = False
         if not vector:
             for m in range(base, base + n):

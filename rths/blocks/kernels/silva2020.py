@@ -61,6 +61,8 @@ def silva2020_tick(xv, xvd, F, x, v, u, n_sub, h, P):
 # ---- ensembles: blocks of LANE_BLOCK lanes, vectorised across lanes (rths.blocks.kernels.lanes) ----
 
 _N_STATE, _N_CONSTS = 5, 10
+if Silva2020Consts._fields != ("gain", "a1b0", "a2", "b1", "b2", "a3", "m_e", "c_e", "k_e", "f_max"):
+    raise ImportError("Silva2020Consts changed its fields: update _rk4_block (rows by position)")
 LANE_WORK = lane_work(_N_STATE, _N_CONSTS)
 """Values of a work row of :func:`silva2020_tick_lanes`."""
 
