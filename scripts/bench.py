@@ -178,12 +178,14 @@ def build_c(exe, flags):
 
 
 def c_params(spec, plant, P, n_ticks):
-    """The flat float64 parameter vector that closed_loop.c reads (see its header)."""
+    """The flat float64 parameter vector that closed_loop.c reads (see its header). ``P``: the
+    plant's PlantConsts, or for the benchmark's plant its Silva2020Consts (marked -2020)."""
     from rths.controllers import build_controller
 
     c, a = build_controller(spec, FS, n_ticks)
     n, q = len(a.Cn), c.q
-    vals = [*map(float, P), float(plant.stroke_limit),
+    head = [-2020.0] if type(P).__name__ == "Silva2020Consts" else []
+    vals = [*head, *map(float, P), float(plant.stroke_limit),
             c.code, c.L, c.q, c.R, c.regressor, c.kp, c.ki, c.integral_step,
             len(a.im_w), *a.im_w, n, *a.An.ravel(), *a.Bn, *a.Cn, *a.xhat[:q], *a.P[:q, :q].ravel()]
     return np.asarray(vals, dtype=np.float64)
@@ -374,7 +376,9 @@ def ensemble_benchmark_silva2020(runs=ENSEMBLE_RUNS, duration_s=ENSEMBLE_S, chun
     """The same throughput on the RTHS benchmark's plant (``silva2020``; b1, b2, a3, k_e drawn per
     run as the benchmark's uncertainty, the same chirp at the same rate, ``proposed`` with a
     third-order nominal model like the identified one): ensemble mode against the single-run
-    loop. scripts/closed_loop.c models the servo plant only, so there is no C yardstick here."""
+    loop and the C yardstick (scripts/closed_loop.c with the benchmark's plant), whose d^m for the
+    first plant must equal the single loop's."""
+    from rths.blocks.builtin.silva2020 import silva2020_consts
     from rths.blocks.run import run_lanes
     from rths.controllers import ProposedController
     from rths.plant import PlantParams
@@ -390,20 +394,28 @@ def ensemble_benchmark_silva2020(runs=ENSEMBLE_RUNS, duration_s=ENSEMBLE_S, chun
     prepared = [prepare_tracking(d, FS, spec, p, N_SUB) for p in plants]
     run_lanes(prepared[:chunk])
     prepared[0].run()
-    t_lanes, t_single = [], []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        lanes = [r for i in range(0, runs, chunk) for r in run_lanes(prepared[i:i + chunk])]
-        t_lanes.append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        singles = [pr.run() for pr in prepared]
-        t_single.append(time.perf_counter() - t0)
+    build_c(C_EXE, CFLAGS)
+    t_lanes, t_single, t_c = [], [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        c_params(spec, plants[0], silva2020_consts(plants[0].silva2020), len(d)).tofile(tmp / "params.bin")
+        np.ascontiguousarray(d).tofile(tmp / "d.bin")
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            lanes = [r for i in range(0, runs, chunk) for r in run_lanes(prepared[i:i + chunk])]
+            t_lanes.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            singles = [pr.run() for pr in prepared]
+            t_single.append(time.perf_counter() - t0)
+            best, c_status, _, c_dm = run_c(C_EXE, tmp, 3)
+            t_c.append(best * runs)  # the C loop per run, times the runs
     identical = all(np.array_equal(pr.finish(lo).dm, si.dm) for pr, lo, si in zip(prepared, lanes, singles))
-    lane_s, single_s = min(t_lanes), min(t_single)
+    lane_s, single_s, c_s = min(t_lanes), min(t_single), min(t_c)
     return {"runs": runs, "duration_s": duration_s, "ok_runs": sum(si.status == "ok" for si in singles),
-            "identical": identical, "ensemble_s": lane_s, "single_s": single_s,
-            "ensemble_runs_per_s": runs / lane_s, "single_runs_per_s": runs / single_s,
-            "ensemble_vs_single": single_s / lane_s}
+            "identical": identical, "ensemble_s": lane_s, "single_s": single_s, "c_s": c_s,
+            "ensemble_runs_per_s": runs / lane_s, "single_runs_per_s": runs / single_s, "c_runs_per_s": runs / c_s,
+            "ensemble_vs_single": single_s / lane_s, "ensemble_vs_c": c_s / lane_s, "c_status": c_status,
+            "c_vs_numba_max_abs_dm_m": max_abs_diff(c_dm, singles[0].dm)}
 
 
 def print_ensemble_silva2020(e):
@@ -412,7 +424,10 @@ def print_ensemble_silva2020(e):
         ("ensemble mode", f"{e['ensemble_runs_per_s']:.0f} runs/s", f"{e['ensemble_s']:.2f} s for all; "
          f"{e['ok_runs']} ok; every lane's d^m equals its single run's: {e['identical']}"),
         ("single-run loop", f"{e['single_runs_per_s']:.0f} runs/s", f"{e['single_s']:.2f} s"),
-        ("ensemble / single", f"{e['ensemble_vs_single']:.2f}", "no C yardstick for this plant"),
+        ("C yardstick, one run at a time", f"{e['c_runs_per_s']:.0f} runs/s",
+         f"{e['c_s']:.2f} s; C vs numba max |dm diff| {e['c_vs_numba_max_abs_dm_m']:.1e} m"),
+        ("ensemble / single", f"{e['ensemble_vs_single']:.2f}", ""),
+        ("ensemble / C", f"{e['ensemble_vs_c']:.2f}", "target >= 2"),
     ]:
         print(f"  {name:<32}  {val:>14}  {note}")
 

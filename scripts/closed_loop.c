@@ -1,4 +1,5 @@
-/* closed_loop.c: plain-C yardstick for the composed loop of rths.blocks.compose (plant servo_hydraulic, controller proposed).
+/* closed_loop.c: plain-C yardstick for the composed loop of rths.blocks.compose (plant servo_hydraulic or
+ * silva2020, controller proposed).
  *
  * The same loop and equations as the numba kernels (model-spec sections 0-3), written in
  * the same floating-point operation order, so the measured displacement matches the numba
@@ -16,7 +17,9 @@
  *   IN.bin      tracking: desired displacement d_k [m]; vRTHS: ground acceleration a_g,k at
  *               t_k [m/s^2]; float64, N values (N = the number of ticks).
  *   PARAMS.bin  float64 values, in this order (scripts/bench.py writes it):
- *                 20 plant constants in rths.plant.PlantConsts field order,
+ *                 20 plant constants in rths.plant.PlantConsts field order, or, for the RTHS
+ *                 benchmark's plant (silva2020), -2020 and its 10 constants in
+ *                 rths.blocks.kernels.silva2020.Silva2020Consts field order,
  *                 stroke_limit,
  *                 code, L, q, R, regressor, kp, ki, integral_step   (CtrlConsts order),
  *                 nw, w[nw]                   inverse-model weights (spec 3.1),
@@ -109,6 +112,50 @@ static void plant_advance(double s[6], double xc, int n_sub, double h, const Pla
         if (s[1] > P->x_vmax) s[1] = P->x_vmax;
         else if (s[1] < -P->x_vmax) s[1] = -P->x_vmax;
     }
+}
+
+/* ---- the RTHS benchmark's plant (silva2020): rths.blocks.kernels.silva2020 ----------------- */
+
+typedef struct { /* Silva2020Consts, same field order */
+    double gain, a1b0, a2, b1, b2, a3, m_e, c_e, k_e, f_max;
+} Silva;
+
+static double silva_sat(double F, const Silva *P)
+{   /* min(max(F, -f_max), f_max), as Python's max and min pick (the first unless the second is beyond it) */
+    double t = (-P->f_max > F) ? -P->f_max : F;
+    return (P->f_max < t) ? P->f_max : t;
+}
+
+static void silva_rhs(const double s[5], double u, const Silva *P, double ds[5])
+{   /* s = (xv, xv', F, x, x') */
+    double e = P->gain * u - s[3];
+    double acc = (silva_sat(s[2], P) - P->c_e * s[4] - P->k_e * s[3]) / P->m_e;
+    ds[0] = s[1];
+    ds[1] = P->a1b0 * e - P->b1 * s[1] - P->b2 * s[0];
+    ds[2] = s[0] - P->a3 * s[2] - P->a2 * s[4];
+    ds[3] = s[4];
+    ds[4] = acc;
+}
+
+static void silva_advance(double s[5], double u, int n_sub, double h, const Silva *P)
+{   /* n_sub classical RK4 steps of h seconds with u held (silva2020_tick) */
+    double a[5], b[5], c[5], d[5], t[5], k = h / 6.0;
+    for (int it = 0; it < n_sub; it++) {
+        silva_rhs(s, u, P, a);
+        for (int i = 0; i < 5; i++) t[i] = s[i] + 0.5 * h * a[i];
+        silva_rhs(t, u, P, b);
+        for (int i = 0; i < 5; i++) t[i] = s[i] + 0.5 * h * b[i];
+        silva_rhs(t, u, P, c);
+        for (int i = 0; i < 5; i++) t[i] = s[i] + h * c[i];
+        silva_rhs(t, u, P, d);
+        for (int i = 0; i < 5; i++) s[i] += k * (a[i] + 2.0 * b[i] + 2.0 * c[i] + d[i]);
+    }
+}
+
+static double silva_force(const double s[5], const Silva *P)
+{   /* m_e x'' + c_e x' + k_e x from the plant's own states (specimen_force) */
+    double acc = (silva_sat(s[2], P) - P->c_e * s[4] - P->k_e * s[3]) / P->m_e;
+    return P->m_e * acc + P->c_e * s[4] + P->k_e * s[3];
 }
 
 typedef struct { /* the NS recursion (FrameArrays): constants and state */
@@ -218,6 +265,25 @@ static int run_tracking(const double *d, int N, double fs, int n_sub, const Plan
     return STATUS_OK;
 }
 
+static int run_tracking_silva(const double *d, int N, double fs, int n_sub, const Silva *P, double stroke_limit,
+                              const Ctrl *c, CtrlState *a, double s[5], double *dm, double *force, int *k_stop)
+{   /* run_tracking on the benchmark's plant */
+    double h = 1.0 / (fs * n_sub);
+    for (int k = 0; k < N; k++) {
+        double x = s[3];
+        dm[k] = x;
+        force[k] = silva_force(s, P);
+        *k_stop = k;
+        if (!isfinite(x) || !isfinite(force[k])) return STATUS_NONFINITE;
+        if (fabs(x) > stroke_limit) return STATUS_STROKE;
+        double dc = controller_step(k, d, x, c, a);
+        if (!isfinite(dc)) return STATUS_NONFINITE;
+        silva_advance(s, dc, n_sub, h, P);
+    }
+    *k_stop = N;
+    return STATUS_OK;
+}
+
 /* ---- the vRTHS loop (run_tracking with ns_active = 1, model-spec 4.4) ------------------ */
 
 static void frame_step(Frame *fr, double a_g, double f)
@@ -307,9 +373,18 @@ int main(int argc, char **argv)
     int n_sub = atoi(argv[4]), repeats = atoi(argv[5]);
 
     Plant P;
-    double *pf = &P.gp_cf; /* Plant is 20 consecutive doubles */
-    if (sizeof(Plant) != 20 * sizeof(double)) { fprintf(stderr, "unexpected Plant layout\n"); return 2; }
-    for (int i = 0; i < 20; i++) pf[i] = take(p, np, &pos);
+    Silva SP;
+    int silva = np > 0 && p[0] == -2020.0; /* the benchmark's plant */
+    if (silva) {
+        pos = 1;
+        double *sf = &SP.gain; /* Silva is 10 consecutive doubles */
+        if (sizeof(Silva) != 10 * sizeof(double)) { fprintf(stderr, "unexpected Silva layout\n"); return 2; }
+        for (int i = 0; i < 10; i++) sf[i] = take(p, np, &pos);
+    } else {
+        double *pf = &P.gp_cf; /* Plant is 20 consecutive doubles */
+        if (sizeof(Plant) != 20 * sizeof(double)) { fprintf(stderr, "unexpected Plant layout\n"); return 2; }
+        for (int i = 0; i < 20; i++) pf[i] = take(p, np, &pos);
+    }
     double stroke_limit = take(p, np, &pos);
 
     Ctrl c;
@@ -352,6 +427,7 @@ int main(int argc, char **argv)
         for (int i = 0; i < fr0.m; i++) fr0.y_prev[i] = take(p, np, &pos);
     }
     if (pos != np) { fprintf(stderr, "params file: %ld values left over\n", np - pos); return 2; }
+    if (silva && ns_active) { fprintf(stderr, "the benchmark plant: tracking only\n"); return 2; }
     if ((argc == 8) != ns_active) {
         fprintf(stderr, "FLOORS_OUT.bin is %s\n", ns_active ? "required with a frame section" : "for vRTHS only");
         return 2;
@@ -396,6 +472,8 @@ int main(int argc, char **argv)
         if (ns_active)
             status = run_vrths(d, ag, (int)N, fs, n_sub, &P, stroke_limit, &c, &a, s, dm, force, &fr, floors,
                                &k_stop);
+        else if (silva)
+            status = run_tracking_silva(d, (int)N, fs, n_sub, &SP, stroke_limit, &c, &a, s, dm, force, &k_stop);
         else
             status = run_tracking(d, (int)N, fs, n_sub, &P, stroke_limit, &c, &a, s, dm, force, &k_stop);
         clock_gettime(CLOCK_MONOTONIC, &t1);
