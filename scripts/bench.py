@@ -28,7 +28,7 @@ kernel time, interleaved round by round with the vRTHS loop of ``scripts/closed_
 1e-9 m.
 
 Ensembles: 256 perturbed 20 s runs in ensemble mode against the single-run loop and the C
-yardstick (``ensemble_benchmark``), and on the benchmark plant against the single-run loop
+yardstick (``ensemble_benchmark``), and on the benchmark plant against both
 (``ensemble_benchmark_silva2020``); a user's block against the same arithmetic by hand, and its
 cold compile and warm cache load (``plugin_benchmark``).
 
