@@ -316,12 +316,45 @@ ENSEMBLE_RUNS = 256
 ENSEMBLE_S = 20.0
 
 
+def _time_ensemble(prepared, spec, plant, c_consts, chunk, repeats):
+    """Best-of-``repeats`` wall times of ``prepared`` in ensemble mode (batches of ``chunk``), one
+    run at a time, and through the C yardstick (its loop per run, for the first run's plant,
+    times the runs), interleaved; and whether every lane's d^m equals its single run's."""
+    from rths.blocks.run import run_lanes
+
+    runs = len(prepared)
+    run_lanes(prepared[:chunk])  # compile / load
+    prepared[0].run()
+    gcc_cmd, _ = build_c(C_EXE, CFLAGS)
+    t_lanes, t_single, t_c = [], [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        c_params(spec, plant, c_consts, len(prepared[0].d)).tofile(tmp / "params.bin")
+        np.ascontiguousarray(prepared[0].d).tofile(tmp / "d.bin")
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            lanes = [r for i in range(0, runs, chunk) for r in run_lanes(prepared[i:i + chunk])]
+            t_lanes.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            singles = [pr.run() for pr in prepared]
+            t_single.append(time.perf_counter() - t0)
+            best, c_status, _, c_dm = run_c(C_EXE, tmp, 3)
+            t_c.append(best * runs)
+    identical = all(np.array_equal(pr.finish(lo).dm, si.dm) for pr, lo, si in zip(prepared, lanes, singles))
+    lane_s, single_s, c_s = min(t_lanes), min(t_single), min(t_c)
+    return {"runs": runs, "ok_runs": sum(si.status == "ok" for si in singles), "identical": identical,
+            "ensemble_s": lane_s, "single_s": single_s, "c_s": c_s,
+            "ensemble_runs_per_s": runs / lane_s, "single_runs_per_s": runs / single_s, "c_runs_per_s": runs / c_s,
+            "ensemble_vs_single": single_s / lane_s, "ensemble_vs_c": c_s / lane_s, "c_status": c_status,
+            "c_vs_numba_max_abs_dm_m": max_abs_diff(c_dm, singles[0].dm), "gcc": gcc_cmd}
+
+
 def ensemble_benchmark(runs=ENSEMBLE_RUNS, duration_s=ENSEMBLE_S, chunk=64, repeats=3):
     """Throughput of ``runs`` perturbed runs (the ``proposed`` controller on the servo plant, moving
     mass and damper current drawn per run, a 20 s chirp) in ensemble mode (batches of ``chunk``
     runs, as the runner sends them; ``rths.blocks.run.LANES`` lanes a call) against the single-run loop and the single-run C yardstick, per core (one process);
     best of ``repeats`` each, interleaved. Every lane's d^m must equal its single run's."""
-    from rths.blocks.run import LANES, run_lanes
+    from rths.blocks.run import LANES
     from rths.controllers import ProposedController
     from rths.plant import PlantParams, plant_consts
     from rths.signals import ChirpSignal
@@ -333,29 +366,8 @@ def ensemble_benchmark(runs=ENSEMBLE_RUNS, duration_s=ENSEMBLE_S, chunk=64, repe
     plants = [PlantParams(actuator={"m": float(rng.normal(80.0, 8.0))}, damper={"i": float(rng.uniform(0.0, 1.0))})
               for _ in range(runs)]
     prepared = [prepare_tracking(d, FS, spec, p, N_SUB) for p in plants]
-    run_lanes(prepared[:chunk])  # compile / load
-    prepared[0].run()
-    gcc_cmd, _ = build_c(C_EXE, CFLAGS)
-    t_lanes, t_single, t_c = [], [], []
-    with tempfile.TemporaryDirectory() as tmp:
-        tmp = Path(tmp)
-        c_params(spec, plants[0], plant_consts(plants[0]), len(d)).tofile(tmp / "params.bin")
-        np.ascontiguousarray(d).tofile(tmp / "d.bin")
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            lanes = [r for i in range(0, runs, chunk) for r in run_lanes(prepared[i:i + chunk])]
-            t_lanes.append(time.perf_counter() - t0)
-            t0 = time.perf_counter()
-            singles = [pr.run() for pr in prepared]
-            t_single.append(time.perf_counter() - t0)
-            t_c.append(run_c(C_EXE, tmp, 3)[0] * runs)  # the C loop per run, times the runs
-    identical = all(np.array_equal(pr.finish(lo).dm, si.dm) for pr, lo, si in zip(prepared, lanes, singles))
-    ok = sum(si.status == "ok" for si in singles)
-    lane_s, single_s, c_s = min(t_lanes), min(t_single), min(t_c)
-    return {"runs": runs, "duration_s": duration_s, "chunk": chunk, "lanes": LANES, "ok_runs": ok, "identical": identical,
-            "ensemble_s": lane_s, "single_s": single_s, "c_s": c_s,
-            "ensemble_runs_per_s": runs / lane_s, "single_runs_per_s": runs / single_s, "c_runs_per_s": runs / c_s,
-            "ensemble_vs_single": single_s / lane_s, "ensemble_vs_c": c_s / lane_s, "gcc": gcc_cmd}
+    out = _time_ensemble(prepared, spec, plants[0], plant_consts(plants[0]), chunk, repeats)
+    return {**out, "duration_s": duration_s, "chunk": chunk, "lanes": LANES}
 
 
 def print_ensemble(e):
@@ -379,7 +391,6 @@ def ensemble_benchmark_silva2020(runs=ENSEMBLE_RUNS, duration_s=ENSEMBLE_S, chun
     loop and the C yardstick (scripts/closed_loop.c with the benchmark's plant), whose d^m for the
     first plant must equal the single loop's."""
     from rths.blocks.builtin.silva2020 import silva2020_consts
-    from rths.blocks.run import run_lanes
     from rths.controllers import ProposedController
     from rths.plant import PlantParams
     from rths.signals import ChirpSignal
@@ -392,30 +403,8 @@ def ensemble_benchmark_silva2020(runs=ENSEMBLE_RUNS, duration_s=ENSEMBLE_S, chun
         "b1": float(rng.normal(425, 3.3)), "b2": float(rng.normal(9.9976e4, 3.3e3)),
         "a3": float(rng.normal(3.3, 1.3)), "k_e": float(rng.normal(1.19e6, 5e4))}) for _ in range(runs)]
     prepared = [prepare_tracking(d, FS, spec, p, N_SUB) for p in plants]
-    run_lanes(prepared[:chunk])
-    prepared[0].run()
-    build_c(C_EXE, CFLAGS)
-    t_lanes, t_single, t_c = [], [], []
-    with tempfile.TemporaryDirectory() as tmp:
-        tmp = Path(tmp)
-        c_params(spec, plants[0], silva2020_consts(plants[0].silva2020), len(d)).tofile(tmp / "params.bin")
-        np.ascontiguousarray(d).tofile(tmp / "d.bin")
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            lanes = [r for i in range(0, runs, chunk) for r in run_lanes(prepared[i:i + chunk])]
-            t_lanes.append(time.perf_counter() - t0)
-            t0 = time.perf_counter()
-            singles = [pr.run() for pr in prepared]
-            t_single.append(time.perf_counter() - t0)
-            best, c_status, _, c_dm = run_c(C_EXE, tmp, 3)
-            t_c.append(best * runs)  # the C loop per run, times the runs
-    identical = all(np.array_equal(pr.finish(lo).dm, si.dm) for pr, lo, si in zip(prepared, lanes, singles))
-    lane_s, single_s, c_s = min(t_lanes), min(t_single), min(t_c)
-    return {"runs": runs, "duration_s": duration_s, "ok_runs": sum(si.status == "ok" for si in singles),
-            "identical": identical, "ensemble_s": lane_s, "single_s": single_s, "c_s": c_s,
-            "ensemble_runs_per_s": runs / lane_s, "single_runs_per_s": runs / single_s, "c_runs_per_s": runs / c_s,
-            "ensemble_vs_single": single_s / lane_s, "ensemble_vs_c": c_s / lane_s, "c_status": c_status,
-            "c_vs_numba_max_abs_dm_m": max_abs_diff(c_dm, singles[0].dm)}
+    out = _time_ensemble(prepared, spec, plants[0], silva2020_consts(plants[0].silva2020), chunk, repeats)
+    return {**out, "duration_s": duration_s}
 
 
 def print_ensemble_silva2020(e):
