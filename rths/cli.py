@@ -301,6 +301,7 @@ def version():
 
 
 # commands that live in their own modules
+from .commands import cache as _cache  # noqa: E402
 from .commands import check as _check  # noqa: E402
 from .commands import examples as _examples  # noqa: E402
 from .commands import measured as _measured  # noqa: E402
@@ -310,7 +311,7 @@ from .commands import report as _report  # noqa: E402
 from .commands import schema as _schema  # noqa: E402
 from .commands import tune as _tune  # noqa: E402
 
-for _module in (_plots, _report, _check, _measured, _examples, _records, _schema, _tune):
+for _module in (_plots, _report, _check, _measured, _examples, _records, _schema, _tune, _cache):
     _module.register(app)
 
 
