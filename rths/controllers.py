@@ -241,8 +241,9 @@ def lagrange_extrapolation_weights(order: int, eta: float):
     return w
 
 
-def build_controller(spec, fs: float, n_ticks: int):
-    """Kernel arguments (CtrlConsts, CtrlArrays) for a validated controller spec."""
+def build_controller(spec, fs: float, n_ticks: int, zeros=np.zeros):
+    """Kernel arguments (CtrlConsts, CtrlArrays) for a validated controller spec; ``zeros(shape)``
+    makes the histories (a block's set-up passes its Context.zeros)."""
     if isinstance(spec, PeController):
         w = lagrange_extrapolation_weights(spec.order, spec.delay_ms * 1e-3 * fs)
         An, Bn, Cn, L = np.zeros((1, 1)), np.zeros(1), np.zeros(1), 1
@@ -295,7 +296,7 @@ def build_controller(spec, fs: float, n_ticks: int):
         im_w=np.ascontiguousarray(w, dtype=np.float64), An=An, Bn=Bn, Cn=Cn,
         z=np.zeros(n), z_next=np.zeros(n),
         xhat=xhat, P=np.ascontiguousarray(P, dtype=np.float64), h=np.zeros(q), Ph=np.zeros(q), S=np.zeros(1),
-        dc=np.zeros(n_ticks), dff=np.zeros(n_ticks), r=np.zeros(n_ticks), da=np.zeros(n_ticks),
-        dfb=np.zeros(n_ticks), xhat_hist=np.zeros((n_ticks, q)),
+        dc=zeros(n_ticks), dff=zeros(n_ticks), r=zeros(n_ticks), da=zeros(n_ticks),
+        dfb=zeros(n_ticks), xhat_hist=zeros((n_ticks, q)),
     )
     return consts, arrays

@@ -190,3 +190,48 @@ def test_a_lane_loop_that_does_not_compile_is_tried_once_and_said(monkeypatch):
     monkeypatch.undo()
     for pr, loop in zip(prepared, out):
         np.testing.assert_array_equal(pr.finish(loop).dm, pr.run().dm)
+
+
+def test_an_ensemble_allocates_the_histories_once_and_a_setup_that_writes_them_still_runs(tmp_path):
+    # Context.zeros gives an ensemble's set-up placeholders (no memory); the chunk allocates them.
+    # A user's set-up that writes into what Context.zeros returned still runs (set up again as
+    # for a single run), with the same numbers as alone.
+    from rths.blocks.protocol import Context, is_placeholder
+
+    assert is_placeholder(Context(1024.0, 10, lanes=True).zeros(10))
+    assert not is_placeholder(Context(1024.0, 10).zeros(10)) and Context(1024.0, 10).zeros((10, 2)).shape == (10, 2)
+    blocks = tmp_path / "writer.py"
+    blocks.write_text(textwrap.dedent('''\
+        from typing import NamedTuple
+        import numpy as np
+        from rths.blocks import ControllerBlock
+
+        class State(NamedTuple):
+            g: float
+            trace: np.ndarray
+
+        class Writer(ControllerBlock):
+            name = "writer"
+            State = State
+            histories = {"trace": "trace"}
+
+            @staticmethod
+            def setup(p, ctx):
+                trace = ctx.zeros(ctx.n_ticks)
+                trace[0] = 1.0            # writes into it: not what Context.zeros is for
+                return State(0.9, trace)
+
+            @staticmethod
+            def step(s, k, d, dm, f):
+                s.trace[k] = s.trace[k] + d[k]
+                return s.g * d[k]
+        '''))
+    from rths.blocks.user import UserBlockSpec, resolve_block
+
+    spec = UserBlockSpec.model_validate(resolve_block({"block": "writer.py:Writer"}, "controller", tmp_path))
+    prepared = _prepared([spec] * 3, [PlantParams()] * 3, seconds=0.2)
+    for pr, loop in zip(prepared, run_lanes(prepared)):
+        lane, alone = pr.finish(loop), pr.run()
+        np.testing.assert_array_equal(lane.dm, alone.dm)
+        np.testing.assert_array_equal(lane.histories["trace"], alone.histories["trace"])
+        assert lane.histories["trace"][0] == 1.0 + prepared[0].d[0]

@@ -79,6 +79,26 @@ class Context:
     substeps: int = 2  # the study's plant sub-steps per tick
     seed: Optional[int] = None  # the run's random seed (sensor noise), when it has one
     extra: dict = field(default_factory=dict)  # kind-specific inputs (a substructure's ground motion ...)
+    lanes: bool = False  # set up for an ensemble: zeros() may return placeholders (below)
+
+    def zeros(self, shape):
+        """A float64 array of zeros for a history the step fills, which the set-up itself does not
+        write: ``np.zeros(shape)``, or, when the run is set up for an ensemble, a read-only
+        placeholder of that shape that the ensemble allocates once for all its lanes (an
+        allocation per run and history cost about a tenth of an ensemble's time)."""
+        if self.lanes:
+            return zeros_placeholder(shape)
+        return np.zeros(shape)
+
+
+def zeros_placeholder(shape) -> np.ndarray:
+    """A read-only array of zeros of ``shape`` that takes no memory (every stride 0)."""
+    return np.broadcast_to(np.zeros((), dtype=np.float64), shape if isinstance(shape, tuple) else (shape,))
+
+
+def is_placeholder(value) -> bool:
+    return (isinstance(value, np.ndarray) and not value.flags.writeable and value.ndim > 0
+            and all(st == 0 for st in value.strides) and value.dtype == np.float64)
 
 
 class Block:
@@ -139,6 +159,8 @@ def check_state(block, state):
                         f"expected its State")
     for name, value in zip(state._fields, state):
         if isinstance(value, np.ndarray):
+            if is_placeholder(value):  # Context.zeros in an ensemble's set-up
+                continue
             if value.dtype not in (np.float64, np.int64) or not value.flags.c_contiguous:
                 raise TypeError(f"block {block.name}: state field {name!r}: expected a C-contiguous float64 or "
                                 f"int64 array, found {value.dtype}")

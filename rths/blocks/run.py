@@ -1,6 +1,6 @@
 """Running a composition: set every block up, call its compiled loop, name what ended it."""
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from time import perf_counter
 
 import numpy as np
@@ -8,7 +8,7 @@ import numpy as np
 from .status import STATUS_BOUND, STATUS_ERROR, STATUS_NONFINITE, STATUS_OK, STATUS_STROKE
 from .compose import (CULPRIT_CONTROLLER, CULPRIT_PLANT, CULPRIT_SENSOR0, CULPRIT_SUBSTRUCTURE,
                       Composition, composed_loop)
-from .protocol import check_state
+from .protocol import check_state, is_placeholder
 
 STATUS_WORDS = {STATUS_OK: "ok", STATUS_NONFINITE: "diverged", STATUS_STROKE: "diverged",
                 STATUS_BOUND: "diverged", STATUS_ERROR: "diverged"}
@@ -144,11 +144,21 @@ def _stack(block, states):
     return block.State(*fields)
 
 
+def _materialized(state):
+    """The state with its placeholders (Context.zeros in an ensemble's set-up) made arrays."""
+    if not any(is_placeholder(v) for v in state):
+        return state
+    return type(state)(*[np.zeros(v.shape) if is_placeholder(v) else v for v in state])
+
+
 def _stack_arrays(values):
     """(M, ...) from M equal-shaped arrays; the histories the loop will fill, set up as zeros
-    or NaN, are made rather than copied."""
+    (placeholders from Context.zeros included) or NaN, are made rather than copied."""
     first = values[0]
     shape = (len(values), *first.shape)
+    if all(is_placeholder(v) for v in values):
+        return np.zeros(shape)
+    values = [np.zeros(v.shape) if is_placeholder(v) else v for v in values]
     if all(not v.any() for v in values):
         return np.zeros(shape, dtype=first.dtype)
     if first.dtype.kind == "f" and all(np.isnan(v).all() for v in values):
@@ -221,18 +231,22 @@ def run_lanes(prepared):
     setups = {}
     for i, pr in enumerate(prepared):
         roles = _roles(pr.comp, pr.params)
+        ctx = replace(pr.ctx, lanes=True)  # Context.zeros: placeholders, allocated once per chunk
         try:
-            states = [_setup(role, block, p, pr.ctx) for role, block, p in roles]
-        except BlockRunError as exc:
-            out[i] = exc
-            continue
+            states = [_setup(role, block, p, ctx) for role, block, p in roles]
+        except BlockRunError:
+            try:  # a set-up that writes what Context.zeros gave it: as for a single run
+                states = [_setup(role, block, p, pr.ctx) for role, block, p in roles]
+            except BlockRunError as exc:
+                out[i] = exc
+                continue
         key = (lane_key(pr.comp, states, len(pr.d)), pr.ctx.fs, pr.ctx.substeps) if lanes_possible(pr.comp) else i
         setups.setdefault(key, []).append((i, roles, states))
     chunks = [g[j:j + LANES] for g in setups.values() for j in range(0, len(g), LANES)]
     for group in chunks:
         if len(group) == 1:
             i, roles, states = group[0]
-            out[i] = _run_loaded(prepared[i], roles, states)
+            out[i] = _run_loaded(prepared[i], roles, [_materialized(st) for st in states])
             continue
         comp = prepared[group[0][0]].comp
         blocks = [block for _, block, _ in group[0][1]]

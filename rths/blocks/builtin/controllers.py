@@ -38,8 +38,8 @@ class NoneBlock(ControllerBlock):
 
     @staticmethod
     def setup(params, ctx):
-        z = np.zeros(ctx.n_ticks)
-        return NoneState(z, z.copy(), z.copy(), np.zeros((ctx.n_ticks, 0)))
+        return NoneState(ctx.zeros(ctx.n_ticks), ctx.zeros(ctx.n_ticks), ctx.zeros(ctx.n_ticks),
+                         np.zeros((ctx.n_ticks, 0)))
 
     @staticmethod
     def step(s, k, d, dm, f):
@@ -56,9 +56,9 @@ class FirState(NamedTuple):
 
 
 def _fir_setup(params, ctx):
-    c, a = build_controller(params, ctx.fs, ctx.n_ticks)
-    z = np.zeros(ctx.n_ticks)
-    return FirState(a.im_w, int(c.L), a.dff, z, z.copy(), np.zeros((ctx.n_ticks, 0)))
+    c, a = build_controller(params, ctx.fs, ctx.n_ticks, ctx.zeros)
+    return FirState(a.im_w, int(c.L), a.dff, ctx.zeros(ctx.n_ticks), ctx.zeros(ctx.n_ticks),
+                    np.zeros((ctx.n_ticks, 0)))
 
 
 def _fir_step(s, k, d, dm, f):
@@ -118,7 +118,7 @@ class AemState(NamedTuple):
 
 
 def _aem_setup(params, ctx):
-    c, a = build_controller(params, ctx.fs, ctx.n_ticks)
+    c, a = build_controller(params, ctx.fs, ctx.n_ticks, ctx.zeros)
     return AemState(a.im_w, int(c.L), int(c.q), float(c.R), int(c.regressor),
                     1 if isinstance(params, ProposedController) else 0, float(c.kp), float(c.ki),
                     float(c.integral_step), a.An, a.Bn, a.Cn, a.z, a.z_next, a.xhat, a.P, a.h, a.Ph, a.S, a.dc,
@@ -208,7 +208,7 @@ class KfAdcBlock(ControllerBlock):
 
     @staticmethod
     def setup(params, ctx):
-        c, a = build_controller(params, ctx.fs, ctx.n_ticks)
+        c, a = build_controller(params, ctx.fs, ctx.n_ticks, ctx.zeros)
         z = np.zeros(ctx.n_ticks)
         return KfAdcState(int(c.q), int(c.L), float(c.R), a.xhat, a.P, a.h, a.Ph, z, a.dc, a.dff, a.da, a.dfb,
                           a.xhat_hist)
