@@ -125,16 +125,33 @@ def lane_key(comp: Composition, states, N: int):
     return (comp.key(), N, tuple(sig(s) for s in states))
 
 
-def _stack(block, states):
-    """One State whose fields hold every lane (lane first)."""
+def _arena(shapes):
+    """Zero float64 arrays of these shapes, carved from one allocation: of several MB for a
+    chunk's histories, which numpy backs with huge pages (one array each took thousands of page
+    faults as the loop first wrote them)."""
+    sizes = [int(np.prod(shape)) for shape in shapes]
+    memory = np.zeros(sum(sizes))
+    out, at = [], 0
+    for shape, n in zip(shapes, sizes):
+        out.append(memory[at:at + n].reshape(shape))
+        at += n
+    return out
+
+
+def _stack(block, states, ready=None):
+    """One State whose fields hold every lane (lane first); ``ready``: {field: the zero array to
+    use} for fields whose every lane is a placeholder."""
     from .compose import lane_kinds
 
     kinds = lane_kinds(block)
+    ready = ready or {}
     fields = []
     for name in block.State._fields:
         values = [getattr(s, name) for s in states]
         kind = kinds[name]
-        if kind == "array":
+        if name in ready:
+            fields.append(ready[name])
+        elif kind == "array":
             fields.append(_stack_arrays(values))
         elif kind == "record":
             fields.append(np.ascontiguousarray(np.array([tuple(v) for v in values], dtype=np.float64)))
@@ -250,10 +267,18 @@ def run_lanes(prepared):
             continue
         comp = prepared[group[0][0]].comp
         blocks = [block for _, block, _ in group[0][1]]
-        stacked = [_stack(block, [states[j] for _, _, states in group]) for j, block in enumerate(blocks)]
         M, N = len(group), len(prepared[group[0][0]].d)
+        lane_states = [[states[j] for _, _, states in group] for j in range(len(blocks))]
+        fresh = [(j, name, (M, *getattr(sts[0], name).shape)) for j, sts in enumerate(lane_states)
+                 for name in blocks[j].State._fields if all(is_placeholder(getattr(st, name)) for st in sts)]
+        dm, force, dc, *zeros = _arena([(M, N)] * 3 + [shape for _, _, shape in fresh])
+        dm.fill(np.nan)
+        force.fill(np.nan)
+        ready = {}
+        for (j, name, _), z in zip(fresh, zeros):
+            ready.setdefault(j, {})[name] = z
+        stacked = [_stack(block, lane_states[j], ready.get(j, {})) for j, block in enumerate(blocks)]
         d = np.ascontiguousarray(np.stack([prepared[i].d for i, _, _ in group]))
-        dm, force, dc = np.full((M, N), np.nan), np.full((M, N), np.nan), np.zeros((M, N))
         status, k_stop, culprit = np.zeros(M, np.int64), np.full(M, N, np.int64), np.full(M, -1, np.int64)
         strokes = np.array([prepared[i].stroke_limit for i, _, _ in group], dtype=np.float64)
         errors = np.array([prepared[i].error_limit for i, _, _ in group], dtype=np.float64)
