@@ -326,7 +326,7 @@ def _time_ensemble(prepared, spec, plant, c_consts, chunk, repeats):
     run_lanes(prepared[:chunk])  # compile / load
     prepared[0].run()
     gcc_cmd, _ = build_c(C_EXE, CFLAGS)
-    t_lanes, t_single, t_c = [], [], []
+    t_lanes, t_loops, t_single, t_c = [], [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         c_params(spec, plant, c_consts, len(prepared[0].d)).tofile(tmp / "params.bin")
@@ -335,15 +335,17 @@ def _time_ensemble(prepared, spec, plant, c_consts, chunk, repeats):
             t0 = time.perf_counter()
             lanes = [r for i in range(0, runs, chunk) for r in run_lanes(prepared[i:i + chunk])]
             t_lanes.append(time.perf_counter() - t0)
+            t_loops.append(sum(lo.kernel_s for lo in lanes))  # the lane loops alone (as the C figure)
             t0 = time.perf_counter()
             singles = [pr.run() for pr in prepared]
             t_single.append(time.perf_counter() - t0)
             best, c_status, _, c_dm = run_c(C_EXE, tmp, 3)
             t_c.append(best * runs)
     identical = all(np.array_equal(pr.finish(lo).dm, si.dm) for pr, lo, si in zip(prepared, lanes, singles))
-    lane_s, single_s, c_s = min(t_lanes), min(t_single), min(t_c)
+    lane_s, single_s, c_s, loop_s = min(t_lanes), min(t_single), min(t_c), min(t_loops)
     return {"runs": runs, "ok_runs": sum(si.status == "ok" for si in singles), "identical": identical,
-            "ensemble_s": lane_s, "single_s": single_s, "c_s": c_s,
+            "ensemble_s": lane_s, "single_s": single_s, "c_s": c_s, "ensemble_loop_s": loop_s,
+            "ensemble_loop_runs_per_s": runs / loop_s, "ensemble_loop_vs_c": c_s / loop_s,
             "ensemble_runs_per_s": runs / lane_s, "single_runs_per_s": runs / single_s, "c_runs_per_s": runs / c_s,
             "ensemble_vs_single": single_s / lane_s, "ensemble_vs_c": c_s / lane_s, "c_status": c_status,
             "c_vs_numba_max_abs_dm_m": max_abs_diff(c_dm, singles[0].dm), "gcc": gcc_cmd}
@@ -380,6 +382,8 @@ def print_ensemble(e):
         ("C yardstick, one run at a time", f"{e['c_runs_per_s']:.0f} runs/s", f"{e['c_s']:.2f} s"),
         ("ensemble / single", f"{e['ensemble_vs_single']:.2f}", ""),
         ("ensemble / C", f"{e['ensemble_vs_c']:.2f}", "target >= 2"),
+        ("ensemble loops alone / C", f"{e['ensemble_loop_vs_c']:.2f}",
+         f"{e['ensemble_loop_runs_per_s']:.0f} runs/s without the runs' Python set-up, which C leaves out"),
     ]:
         print(f"  {name:<32}  {val:>14}  {note}")
 
@@ -417,6 +421,8 @@ def print_ensemble_silva2020(e):
          f"{e['c_s']:.2f} s; C vs numba max |dm diff| {e['c_vs_numba_max_abs_dm_m']:.1e} m"),
         ("ensemble / single", f"{e['ensemble_vs_single']:.2f}", ""),
         ("ensemble / C", f"{e['ensemble_vs_c']:.2f}", "target >= 2"),
+        ("ensemble loops alone / C", f"{e['ensemble_loop_vs_c']:.2f}",
+         f"{e['ensemble_loop_runs_per_s']:.0f} runs/s without the runs' Python set-up, which C leaves out"),
     ]:
         print(f"  {name:<32}  {val:>14}  {note}")
 
