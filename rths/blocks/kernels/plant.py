@@ -19,7 +19,7 @@ from . import njit
 from .lanes import LANE_BLOCK, block_in, block_out, lane_work
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def damper_force(v, E, P):
     """MR-damper force f = zeta(i) E_v + lambda(i) v (eq. A7) [N]."""
     return P.zeta * E + P.lam * v
@@ -199,7 +199,7 @@ def _rk4_block(S, h):
         S[j], S[B + j], S[2 * B + j], S[3 * B + j], S[4 * B + j], S[5 * B + j] = qp, xv, pL, x, v, E
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)  # as the ensemble loop: it allocates nothing, so no reference counting
 def plant_tick_lanes(X, P, dc, alive, n_sub, h, W, first):
     """:func:`plant_tick` for every alive lane of an ensemble, bit-identical to it lane by lane.
 

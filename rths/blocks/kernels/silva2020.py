@@ -101,7 +101,7 @@ def _rk4_block(S, h):
         S[4 * B + j] = v + c * (t1 + 2.0 * t2 + 2.0 * t3 + t4)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)  # as the ensemble loop: it allocates nothing, so no reference counting
 def silva2020_tick_lanes(X, P, dc, alive, n_sub, h, W, first):
     """:func:`silva2020_tick` for every alive lane of an ensemble, bit-identical to it lane by lane,
     in blocks of ``LANE_BLOCK`` vectorised across lanes (as :func:`rths.blocks.kernels.plant.plant_tick_lanes`).
