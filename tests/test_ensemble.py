@@ -200,6 +200,7 @@ def test_an_ensemble_allocates_the_histories_once_and_a_setup_that_writes_them_s
 
     assert is_placeholder(Context(1024.0, 10, lanes=True).zeros(10))
     assert not is_placeholder(Context(1024.0, 10).zeros(10)) and Context(1024.0, 10).zeros((10, 2)).shape == (10, 2)
+    assert not is_placeholder(np.broadcast_to(0.0, 10))  # a block's own read-only zeros are not ours to allocate
     blocks = tmp_path / "writer.py"
     blocks.write_text(textwrap.dedent('''\
         from typing import NamedTuple

@@ -91,14 +91,23 @@ class Context:
         return np.zeros(shape)
 
 
+_ZERO = np.zeros((), dtype=np.float64)
+_ZERO.flags.writeable = False
+
+
 def zeros_placeholder(shape) -> np.ndarray:
-    """A read-only array of zeros of ``shape`` that takes no memory (every stride 0)."""
-    return np.broadcast_to(np.zeros((), dtype=np.float64), shape if isinstance(shape, tuple) else (shape,))
+    """A read-only array of zeros of ``shape`` that takes no memory (every stride 0), a view of
+    one private zero: :func:`is_placeholder` tells it from any array a block makes itself."""
+    return np.broadcast_to(_ZERO, shape if isinstance(shape, tuple) else (shape,))
 
 
 def is_placeholder(value) -> bool:
-    return (isinstance(value, np.ndarray) and not value.flags.writeable and value.ndim > 0
-            and all(st == 0 for st in value.strides) and value.dtype == np.float64)
+    if not isinstance(value, np.ndarray) or value.flags.writeable:
+        return False
+    base = value
+    while base.base is not None and isinstance(base.base, np.ndarray):
+        base = base.base
+    return base is _ZERO
 
 
 class Block:
