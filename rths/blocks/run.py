@@ -169,11 +169,10 @@ def _materialized(state):
 
 def _stack_arrays(values):
     """(M, ...) from M equal-shaped arrays; the histories the loop will fill, set up as zeros
-    (placeholders from Context.zeros included) or NaN, are made rather than copied."""
+    or NaN, are made rather than copied. (A field whose every lane is a placeholder comes from
+    run_lanes's allocation; one where only some are, from a set-up that was redone, is made here.)"""
     first = values[0]
     shape = (len(values), *first.shape)
-    if all(is_placeholder(v) for v in values):
-        return np.zeros(shape)
     values = [np.zeros(v.shape) if is_placeholder(v) else v for v in values]
     if all(not v.any() for v in values):
         return np.zeros(shape, dtype=first.dtype)

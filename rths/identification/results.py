@@ -95,17 +95,14 @@ def write_identification(folder, data, fits, frf, summary, provenance: dict):
     from pathlib import Path
 
     import pyarrow as pa
-    import pyarrow.parquet as pq
 
-    from ..results.io import atomic_write_bytes
+    from ..results.io import atomic_write_bytes, atomic_write_parquet
 
     folder = Path(folder)
     meta = {f"rths.{k}": (v if isinstance(v, str) else json.dumps(v, sort_keys=True)) for k, v in provenance.items()}
 
     def write(name, table):
-        sink = pa.BufferOutputStream()
-        pq.write_table(table.replace_schema_metadata(meta), sink)
-        atomic_write_bytes(folder / name, sink.getvalue().to_pybytes())
+        atomic_write_parquet(folder / name, table, meta)
 
     flist = pa.list_(pa.float64())
     write(MODELS_FILE, pa.table({

@@ -289,10 +289,9 @@ def fit_damper(tests, cfg: DamperFitConfig):
 def fit_damper_files(cfg: DamperFitConfig, out_dir="results", base_dir=Path("."), source="command line"):
     """Read, fit, write ``DIR/<study>/``; returns (parameters, rows)."""
     import pyarrow as pa
-    import pyarrow.parquet as pq
 
     from .. import __version__
-    from ..results.io import atomic_write_bytes
+    from ..results.io import atomic_write_bytes, atomic_write_parquet
     from ..results.tables import library_versions
 
     tests = load_tests(cfg, base_dir)
@@ -303,9 +302,7 @@ def fit_damper_files(cfg: DamperFitConfig, out_dir="results", base_dir=Path(".")
     meta = {f"rths.{k}": (v if isinstance(v, str) else json.dumps(v, sort_keys=True)) for k, v in provenance.items()}
 
     def write(name, table):
-        sink = pa.BufferOutputStream()
-        pq.write_table(table.replace_schema_metadata(meta), sink)
-        atomic_write_bytes(root / name, sink.getvalue().to_pybytes())
+        atomic_write_parquet(root / name, table, meta)
 
     write("damper_tests.parquet", pa.table({c: [r[c] for r in rows] for c in rows[0]}))
     for t, Fm in zip(tests, forces):

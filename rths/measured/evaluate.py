@@ -26,7 +26,7 @@ from ..errors import InputFileError
 from ..model_base import STRICT_MODEL
 from ..indicators import IndicatorSettings, Window
 from .files import DataSpec, MeasuredRecord, read_measured
-from ..results.layout import HISTORIES_FOLDER, INDICATORS_FILE, SUMMARY_FILE
+from ..results.layout import HISTORIES_FOLDER
 
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
 PROFILE_AXIS = "indicators.profile"
@@ -111,13 +111,10 @@ def read_all(files, cfg: EvaluateConfig):
 
 def evaluate_files(files, cfg: EvaluateConfig, out_dir="results", source="command line"):
     """Evaluate every file, write ``DIR/<study>/``; returns the indicator table (pandas)."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
     from .. import __version__
     from ..study.expand import run_id_of, run_identity
-    from ..results.io import atomic_write_bytes
-    from ..results.tables import results_table, summarize
+    from ..results.io import atomic_write_bytes, atomic_write_parquet
+    from ..results.tables import results_table, write_tables
 
     if not files:
         raise InputFileError("FILE", "no files given")
@@ -151,9 +148,7 @@ def evaluate_files(files, cfg: EvaluateConfig, out_dir="results", source="comman
             row["kernel_s"] = np.nan  # no simulation ran
             row["axes"] = {PROFILE_AXIS: profile}
             if cfg.save_histories and not hist_written:
-                sink = pa.BufferOutputStream()
-                pq.write_table(history_table(rec), sink)
-                atomic_write_bytes(root / HISTORIES_FOLDER / f"{rid}.parquet", sink.getvalue().to_pybytes())
+                atomic_write_parquet(root / HISTORIES_FOLDER / f"{rid}.parquet", history_table(rec))
                 hist_written = True
             row["wall_s"] = perf_counter() - t0 + read_s / len(cfg.indicators.profiles)
             body = {"rths_version": __version__, "identity": identity,
@@ -162,16 +157,7 @@ def evaluate_files(files, cfg: EvaluateConfig, out_dir="results", source="comman
                                durable=False)
             rows.append(row)
     study = _Study(cfg, source)
-    table = results_table(study, rows)
-    sink = pa.BufferOutputStream()
-    pq.write_table(table, sink)
-    atomic_write_bytes(root / INDICATORS_FILE, sink.getvalue().to_pybytes())
-    df = table.to_pandas()
-    summary = summarize(df, cfg.axes)
-    sink = pa.BufferOutputStream()
-    pq.write_table(pa.Table.from_pandas(summary, preserve_index=False).replace_schema_metadata(table.schema.metadata),
-                   sink)
-    atomic_write_bytes(root / SUMMARY_FILE, sink.getvalue().to_pybytes())
+    df, _ = write_tables(root, results_table(study, rows), cfg.axes)
     return df
 
 

@@ -120,10 +120,9 @@ def validate_record(rec: MeasuredRecord, cfg: ReplayConfig, substeps: int):
 def replay_files(files, cfg: ReplayConfig, out_dir="results", source="command line", max_step_s=MAX_SUBSTEP_S):
     """Replay every file; write ``DIR/<study>/``; returns the rows (list of dicts)."""
     import pyarrow as pa
-    import pyarrow.parquet as pq
 
     from .. import __version__
-    from ..results.io import atomic_write_bytes
+    from ..results.io import atomic_write_bytes, atomic_write_parquet
     from ..results.tables import library_versions
     from .evaluate import _labels
 
@@ -138,9 +137,7 @@ def replay_files(files, cfg: ReplayConfig, out_dir="results", source="command li
         details.append({"row": row, "source": rec.info, "sha256": rec.digest})
 
         def write(name, cols):
-            sink = pa.BufferOutputStream()
-            pq.write_table(pa.table(cols), sink)
-            atomic_write_bytes(root / name, sink.getvalue().to_pybytes())
+            atomic_write_parquet(root / name, pa.table(cols))
 
         n = len(res.dm)
         write(f"replay/{label}.parquet", {"t_s": rec.t[:n], "command_m": rec.signals["command"][:n],
@@ -157,10 +154,7 @@ def replay_files(files, cfg: ReplayConfig, out_dir="results", source="command li
                   "libraries": library_versions()}
     meta = {f"rths.{k}": (v if isinstance(v, str) else json.dumps(v, sort_keys=True)) for k, v in provenance.items()}
     cols = list(rows[0])
-    table = pa.table({c: [r[c] for r in rows] for c in cols}).replace_schema_metadata(meta)
-    sink = pa.BufferOutputStream()
-    pq.write_table(table, sink)
-    atomic_write_bytes(root / "validation.parquet", sink.getvalue().to_pybytes())
+    atomic_write_parquet(root / "validation.parquet", pa.table({c: [r[c] for r in rows] for c in cols}), meta)
     body = {"files": details, "provenance": provenance}
     atomic_write_bytes(root / "validation.json", json.dumps(body, indent=2, allow_nan=True, default=str).encode())
     return rows

@@ -1,5 +1,7 @@
 """Writing result files so that a reader never sees half of one."""
 
+from __future__ import annotations
+
 import os
 import tempfile
 from pathlib import Path
@@ -24,3 +26,16 @@ def atomic_write_bytes(path: Path, data: bytes, durable: bool = True):
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def atomic_write_parquet(path: Path, table, metadata: dict | None = None, durable: bool = True):
+    """A pyarrow Table (its schema metadata replaced by ``metadata`` when given) as a Parquet file,
+    written by :func:`atomic_write_bytes`."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    if metadata is not None:
+        table = table.replace_schema_metadata(metadata)
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink)
+    atomic_write_bytes(path, sink.getvalue().to_pybytes(), durable)

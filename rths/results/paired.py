@@ -211,9 +211,8 @@ def _win_ci(a, b, idx, level):
 def write_paired(root, df, config, metadata=None):
     """``root/paired.parquet`` of a perturbed study (``config.comparison`` settings)."""
     import pyarrow as pa
-    import pyarrow.parquet as pq
 
-    from .io import atomic_write_bytes
+    from .io import atomic_write_parquet
 
     cmp = getattr(config, "comparison", None)
     perturbed = list(config.perturb.params) if config.perturb is not None else []
@@ -221,10 +220,5 @@ def write_paired(root, df, config, metadata=None):
                          quantiles=getattr(cmp, "quantiles", DEFAULT_QUANTILES),
                          n_boot=getattr(cmp, "bootstrap", DEFAULT_BOOTSTRAP),
                          level=getattr(cmp, "level", DEFAULT_LEVEL), seed=config.seed)
-    t = pa.Table.from_pandas(table, preserve_index=False)
-    if metadata is not None:
-        t = t.replace_schema_metadata(metadata)
-    sink = pa.BufferOutputStream()
-    pq.write_table(t, sink)
-    atomic_write_bytes(root / PAIRED_FILE, sink.getvalue().to_pybytes())
+    atomic_write_parquet(root / PAIRED_FILE, pa.Table.from_pandas(table, preserve_index=False), metadata)
     return table

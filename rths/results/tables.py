@@ -87,6 +87,20 @@ def summarize(df: pd.DataFrame, axes) -> pd.DataFrame:
     return out.reset_index()
 
 
+def write_tables(root, table: pa.Table, axes):
+    """``root``/indicators.parquet (the table) and summary.parquet (its grouped summary, with the
+    table's metadata); returns the table as a frame and the summary."""
+    from .io import atomic_write_parquet
+    from .layout import INDICATORS_FILE, SUMMARY_FILE
+
+    atomic_write_parquet(root / INDICATORS_FILE, table)
+    df = table.to_pandas()
+    summary = summarize(df, axes)
+    atomic_write_parquet(root / SUMMARY_FILE, pa.Table.from_pandas(summary, preserve_index=False)
+                         .replace_schema_metadata(table.schema.metadata))
+    return df, summary
+
+
 def select_point(summary: pd.DataFrame, select, axes) -> dict:
     """The sweep point (axis values) with the smallest mean of ``select.minimize``."""
     part = summary if select.controller is None else summary[summary["controller"] == select.controller]

@@ -77,15 +77,9 @@ def _mean_std(y):
 def write_sensitivity(root, df, config, metadata=None):
     """``root/sensitivity.parquet`` of a sensitivity study; returns the frame."""
     import pyarrow as pa
-    import pyarrow.parquet as pq
 
-    from ..results.io import atomic_write_bytes
+    from ..results.io import atomic_write_parquet
 
     table = sensitivity_table(df, config)
-    t = pa.Table.from_pandas(table, preserve_index=False)
-    if metadata is not None:
-        t = t.replace_schema_metadata(metadata)
-    sink = pa.BufferOutputStream()
-    pq.write_table(t, sink)
-    atomic_write_bytes(root / SENSITIVITY_FILE, sink.getvalue().to_pybytes())
+    atomic_write_parquet(root / SENSITIVITY_FILE, pa.Table.from_pandas(table, preserve_index=False), metadata)
     return table

@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ConfigError
-from ..results.io import atomic_write_bytes
+from ..results.io import atomic_write_bytes, atomic_write_parquet
 from ..results.layout import BEST_FILE, SELECTION_FILE, TRIALS_FILE, TRIALS_FOLDER
 from ..results.paired import bootstrap_ci, bootstrap_rng, resample_indices, statistic
 from .expand import configured_values, trial_study, tuned_axes
@@ -220,7 +220,6 @@ def _frame(records, tune):
 
 def _write_table(root, records, tune, cfg):
     import pyarrow as pa
-    import pyarrow.parquet as pq
 
     from .. import __version__
 
@@ -230,10 +229,7 @@ def _write_table(root, records, tune, cfg):
             df[name] = df[name].map(str)
     meta = {"rths.config": json.dumps(cfg.model_dump(mode="json"), sort_keys=True), "rths.version": __version__,
             "rths.tune.axes": json.dumps(tuned_axes(tune))}
-    table = pa.Table.from_pandas(df, preserve_index=False).replace_schema_metadata(meta)
-    sink = pa.BufferOutputStream()
-    pq.write_table(table, sink)
-    atomic_write_bytes(root / TRIALS_FILE, sink.getvalue().to_pybytes(), durable=False)
+    atomic_write_parquet(root / TRIALS_FILE, pa.Table.from_pandas(df, preserve_index=False), meta, durable=False)
 
 
 def _summary(rec, tune):

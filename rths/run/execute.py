@@ -23,7 +23,7 @@ from ..simulate import prepare_tracking
 from ..indicators import global_indicator_names, global_indicators
 
 from ..columns import INDICATOR_COLUMNS, MEASUREMENT_COLUMNS  # noqa: F401
-from ..results.io import atomic_write_bytes
+from ..results.io import atomic_write_parquet
 _SIGNAL = TypeAdapter(SignalSpec)
 _CONTROLLER = TypeAdapter(ControllerSpec)
 _RECORD = TypeAdapter(RecordSpec)
@@ -153,12 +153,7 @@ def _finish_row(run, row, res, histories_dir):
             row.update(global_indicators(res.ref_floors, res.ns_floors, fs, settings))
     row["indicators_s"] = perf_counter() - t_ind
     if histories_dir is not None and run.get("save_history", True):
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-
-        sink = pa.BufferOutputStream()
-        pq.write_table(_history_table(res, res.xhat.shape[1]), sink)
-        atomic_write_bytes(Path(histories_dir) / f"{run['run_id']}.parquet", sink.getvalue().to_pybytes())
+        atomic_write_parquet(Path(histories_dir) / f"{run['run_id']}.parquet", _history_table(res, res.xhat.shape[1]))
 
 
 def execute_run(run: dict, base_dir: str, histories_dir: str | None) -> dict:

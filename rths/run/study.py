@@ -18,13 +18,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import pandas as pd
-import pyarrow as pa
-import pyarrow.parquet as pq
 
 from .. import __version__
 from ..results.io import atomic_write_bytes
-from ..results.layout import HISTORIES_FOLDER, INDICATORS_FILE, RUNS_FOLDER, SELECTION_FILE, SUMMARY_FILE
-from ..results.tables import library_versions, results_table, select_point, summarize
+from ..results.layout import HISTORIES_FOLDER, RUNS_FOLDER, SELECTION_FILE
+from ..results.tables import library_versions, results_table, select_point, write_tables
 from .executors import run_dask, run_processes, run_serial
 
 
@@ -129,14 +127,7 @@ def run_study(study, out_dir="results", jobs: int = 1, progress=None, executor: 
     root = check_output_root(out_dir) / study.name
     rows, counts, code = compute_runs(study, root, jobs, progress, executor, scheduler, local_workers, pool, fresh)
     table = results_table(study, rows, code)
-    sink = pa.BufferOutputStream()
-    pq.write_table(table, sink)
-    atomic_write_bytes(root / INDICATORS_FILE, sink.getvalue().to_pybytes())
-    df = table.to_pandas()
-    summary = summarize(df, study.config.axes)
-    sink = pa.BufferOutputStream()
-    pq.write_table(pa.Table.from_pandas(summary, preserve_index=False).replace_schema_metadata(table.schema.metadata), sink)
-    atomic_write_bytes(root / SUMMARY_FILE, sink.getvalue().to_pybytes())
+    df, summary = write_tables(root, table, study.config.axes)
     if study.config.select is not None:
         selection = select_point(summary, study.config.select, study.config.axes)
         atomic_write_bytes(root / SELECTION_FILE, json.dumps(selection, indent=2).encode())

@@ -20,7 +20,8 @@ from typing import NamedTuple
 import numpy as np
 
 from ...controllers import AtsController
-from ..kernels.ats import ls3, ss_filter_advance, ss_filter_output
+from ..kernels.ats import ls3
+from ..kernels.controllers import ss_advance, ss_output
 from ..protocol import ControllerBlock
 from .controllers import CONTROLLER_HISTORIES
 
@@ -120,9 +121,9 @@ class AtsBlock(ControllerBlock):
     @staticmethod
     def step(s, k, d, dm, f):
         # the filtered signals at t_k (inputs up to k-1), then the filters take d^m_k
-        xf = ss_filter_output(s.Cd, s.zx)
-        s.uf[k] = ss_filter_output(s.Cd, s.zu)
-        ss_filter_advance(s.Ad, s.Bd, s.zx, s.zn, dm)
+        xf = ss_output(s.Cd, s.zx)
+        s.uf[k] = ss_output(s.Cd, s.zu)
+        ss_advance(s.Ad, s.Bd, s.zx, s.zn, dm)
         xf1 = s.xf[k - 1] if k >= 1 else 0.0
         xf2 = s.xf[k - 2] if k >= 2 else 0.0
         s.xf[k] = xf
@@ -139,7 +140,7 @@ class AtsBlock(ControllerBlock):
         d1 = d[k - 1] if k >= 1 else 0.0
         d2 = d[k - 2] if k >= 2 else 0.0
         dc = s.A[0] * d[k] + s.A[1] * (d[k] - d1) * s.fs + s.A[2] * (d[k] - 2.0 * d1 + d2) * s.fs2
-        ss_filter_advance(s.Ad, s.Bd, s.zu, s.zn, dc)
+        ss_advance(s.Ad, s.Bd, s.zu, s.zn, dc)
         s.dff[k] = dc
         for i in range(3):
             s.xhat_hist[k, i] = s.A[i]

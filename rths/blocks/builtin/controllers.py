@@ -11,7 +11,7 @@ import numpy as np
 
 from ...controllers import (REGRESSOR_AHEAD, REGRESSOR_CAUSAL, AemAcController, ImController, KfAdcController,
                             NoneController, PeController, ProposedController, build_controller, n_params)
-from ..kernels.controllers import _fill_regressor, _nominal_advance, _nominal_output
+from ..kernels.controllers import _fill_regressor, ss_advance, ss_output
 from ..kernels.inverse_model import im_apply
 from ..kernels.kalman import kf_update
 from ..protocol import ControllerBlock
@@ -130,7 +130,7 @@ def _aem_step(s, k, d, dm, f):
     dff = im_apply(s.im_w, s.L, d, k)
     s.dff[k] = dff
     # additive error d^e = d^m - G0 d^c (eq. 2), from the nominal simulator
-    de = dm - _nominal_output(s.Cn, s.z)
+    de = dm - ss_output(s.Cn, s.z)
     if s.regressor == REGRESSOR_CAUSAL:
         _fill_regressor(s.h, s.dc, k - 1)
         kf_update(s.xhat, s.P, s.h, de, s.R, s.Ph)
@@ -149,7 +149,7 @@ def _aem_step(s, k, d, dm, f):
     s.dfb[k] = dfb
     dc = dff + da + dfb
     s.dc[k] = dc
-    _nominal_advance(s.An, s.Bn, s.z, s.z_next, dc)
+    ss_advance(s.An, s.Bn, s.z, s.z_next, dc)
     if s.regressor == REGRESSOR_AHEAD:
         # the paper's eq. 19: H_k = [dc_k .. dc_k-q+1]; xhat used from k+1 on
         _fill_regressor(s.h, s.dc, k)

@@ -1,32 +1,10 @@
 """Leaf helpers of the adaptive time series (ATS) compensator (Chae et al. 2013;
-:mod:`rths.blocks.builtin.ats`): a state-space low-pass filter step and the least-squares fit of
-(a0, a1, a2) over a window."""
+:mod:`rths.blocks.builtin.ats`): the least-squares fit of (a0, a1, a2) over a window. Its
+low-pass filters step with :func:`rths.blocks.kernels.controllers.ss_output` and ``ss_advance``."""
 
 import math
 
 from . import njit
-
-
-@njit(cache=True, inline="always")
-def ss_filter_output(Cd, z):
-    """y_k = C z_k (the ZOH-discretised analog filter is strictly proper: no feedthrough)."""
-    acc = 0.0
-    for i in range(z.shape[0]):
-        acc += Cd[i] * z[i]
-    return acc
-
-
-@njit(cache=True, inline="always")
-def ss_filter_advance(Ad, Bd, z, z_next, u):
-    """z_k+1 = Ad z_k + Bd u_k, in place."""
-    n = z.shape[0]
-    for i in range(n):
-        acc = Bd[i] * u
-        for j in range(n):
-            acc += Ad[i, j] * z[j]
-        z_next[i] = acc
-    for i in range(n):
-        z[i] = z_next[i]
 
 
 @njit(cache=True)

@@ -1,5 +1,6 @@
-"""Leaf helpers of the additive-error controllers (model-spec 3.2-3.3): the regressor, the
-nominal-model simulator. The controllers' steps (:mod:`rths.blocks.builtin.controllers`) are
+"""Leaf helpers of the controllers (model-spec 3.2-3.3): the regressor, and a discrete
+state-space model's output and step (the additive-error controllers' nominal simulator, the ATS
+compensator's filters). The controllers' steps (:mod:`rths.blocks.builtin.controllers`) are
 written into the composed loop; helpers with one to four arrays, like these, cost nothing
 measurable as calls.
 """
@@ -16,7 +17,9 @@ def _fill_regressor(h, dc, first):
 
 
 @njit(cache=True, inline="always")
-def _nominal_output(Cn, z):
+def ss_output(Cn, z):
+    """y_k = C z_k of a discrete state-space model without feedthrough (the nominal simulator of
+    the additive-error controllers, the ATS compensator's filters)."""
     acc = 0.0
     for i in range(z.shape[0]):
         acc += Cn[i] * z[i]
@@ -24,7 +27,8 @@ def _nominal_output(Cn, z):
 
 
 @njit(cache=True, inline="always")
-def _nominal_advance(An, Bn, z, z_next, u):
+def ss_advance(An, Bn, z, z_next, u):
+    """z_k+1 = A z_k + B u_k, in place (``z_next``: work)."""
     n = z.shape[0]
     for i in range(n):
         acc = Bn[i] * u
