@@ -15,6 +15,8 @@ from .commands.loading import check_out as _check_out, load as _load
 from .errors import RthsError
 from .results.layout import SELECTION_FILE
 
+_AS_COMMAND = False  # set by main(): the process is the ``rths`` command (rths.run.engine)
+
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Design, compare and regression-test RTHS tracking controllers.")
 
@@ -78,6 +80,10 @@ def run(
         raise typer.Exit(code=2)
     exec_opts = {"executor": executor, "scheduler": scheduler, "local_workers": local_workers, "fresh": fresh}
     studies = _load(config, set_, out)
+    if _AS_COMMAND:  # before any kernel is imported; a library caller keeps its engine
+        from .run.engine import choose_engine
+
+        choose_engine(studies)
     _check_out(out, studies)
     pool = None
     if jobs > 1 and executor in ("auto", "processes") and sum(s.kind != "identify" for s in studies) > 1:
@@ -315,8 +321,36 @@ for _module in (_plots, _report, _check, _measured, _examples, _records, _schema
     _module.register(app)
 
 
-def main():  # pragma: no cover
-    app()
+def main():
+    """The ``rths`` command (``python -m rths``): the app, in a process of its own.
+
+    When the command is done and nothing runs beside it, the process leaves without the
+    interpreter's teardown of every loaded module (pandas, pyarrow, pydantic, ...), which takes
+    0.15-0.2 s and does nothing for the results: every file is written and closed by then, and
+    the exit handlers (temporary folders, logging) run first. With another thread or a child
+    process still alive, it exits the usual way.
+    """
+    global _AS_COMMAND
+    _AS_COMMAND = True
+    try:
+        app()
+        code = 0
+    except SystemExit as exc:
+        code = exc.code
+    import atexit
+    import os
+    import threading
+
+    mp = sys.modules.get("multiprocessing")
+    if threading.active_count() > 1 or (mp is not None and mp.active_children()):
+        sys.exit(code)
+    if code is not None and not isinstance(code, int):
+        print(code, file=sys.stderr)
+        code = 1
+    atexit._run_exitfuncs()  # noqa: SLF001 - what a normal exit runs, then no module teardown
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code or 0)
 
 
 if __name__ == "__main__":  # pragma: no cover

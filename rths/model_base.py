@@ -2,6 +2,6 @@
 
 from pydantic import ConfigDict
 
-STRICT_MODEL = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+STRICT_MODEL = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False, defer_build=True)
 """Unknown keys rejected, instances immutable, and no NaN or infinity where a number is meant
 (``.nan`` and ``.inf`` in a YAML file are errors at validation, not surprises at run time)."""

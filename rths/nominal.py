@@ -146,12 +146,47 @@ def _zoh_cached(num, den, fs):
     M = np.zeros((n + 1, n + 1))
     M[:n, :n] = A
     M[:n, n:] = B
-    from scipy.linalg import expm  # here: config validation needs no scipy
-
-    E = expm((1.0 / fs) * M)
+    E = _stored_expm((1.0 / fs) * M)
     Ad, Bd = E[:n, :n], E[:n, n:]
     return (
         np.ascontiguousarray(Ad, dtype=np.float64),
         np.ascontiguousarray(np.ravel(Bd), dtype=np.float64),
         np.ascontiguousarray(np.ravel(Cd), dtype=np.float64),
     )
+
+
+def _stored_expm(M):
+    """``scipy.linalg.expm(M)``, kept on disk beside the compiled kernels: a new process that
+    discretises a model again reads the bits scipy gave, instead of importing scipy.linalg
+    (0.12 s, more than a short run). The key holds M's bytes, this file and the numpy and scipy
+    versions; a missing, damaged or unwritable store just computes."""
+    import hashlib
+    import os
+    from importlib.metadata import version
+    from pathlib import Path
+
+    from .blocks.kernels import CACHE_DIR
+
+    M = np.ascontiguousarray(M, dtype=np.float64)
+    key = hashlib.sha256(b"".join([
+        repr(M.shape).encode(), M.tobytes(), Path(__file__).read_bytes(),
+        version("numpy").encode(), version("scipy").encode()])).hexdigest()[:32]
+    path = Path(CACHE_DIR) / "expm" / f"{key}.bin"
+    try:  # the matrix's bytes, then their sha256 (a damaged file is recomputed, never read)
+        raw = path.read_bytes()
+        body, check = raw[:-32], raw[-32:]
+        if len(body) == M.nbytes and hashlib.sha256(body).digest() == check:
+            return np.frombuffer(body, dtype=np.float64).reshape(M.shape).copy()
+    except OSError:
+        pass
+    from scipy.linalg import expm  # here: config validation needs no scipy
+
+    E = np.ascontiguousarray(expm(M), dtype=np.float64)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_bytes(E.tobytes() + hashlib.sha256(E.tobytes()).digest())
+        os.replace(tmp, path)  # atomic: processes that store the same key write the same bytes
+    except OSError:
+        pass
+    return E

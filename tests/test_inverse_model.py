@@ -294,3 +294,31 @@ def test_a_non_monic_denominator_is_the_same_model(order):
         ours.append(C @ z)
         z = A @ z + B
     np.testing.assert_allclose(ours, np.ravel(y[0]), rtol=1e-10, atol=1e-14)
+
+
+def test_the_stored_matrix_exponential_is_scipys_and_a_damaged_store_is_recomputed(tmp_path, monkeypatch):
+    """The ZOH exponential is kept on disk so that a new process need not import scipy.linalg;
+    what it reads must be scipy's bits, and a damaged file must never be read."""
+    import scipy.linalg
+
+    import rths.blocks.kernels as kernels
+    from rths.nominal import _stored_expm
+
+    monkeypatch.setattr(kernels, "CACHE_DIR", str(tmp_path))
+    M = np.array([[-201.6, -9924.0, 1.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]]) / 1024.0
+    want = scipy.linalg.expm(M)
+    first = _stored_expm(M)
+    (stored,) = (tmp_path / "expm").glob("*.bin")
+    assert np.array_equal(first, want)
+    assert np.array_equal(_stored_expm(M), want)  # read back
+    other = _stored_expm(2.0 * M)  # another matrix: another file
+    assert np.array_equal(other, scipy.linalg.expm(2.0 * M)) and len(list((tmp_path / "expm").glob("*.bin"))) == 2
+    raw = bytearray(stored.read_bytes())
+    raw[3] ^= 0x40  # one bit of the matrix
+    stored.write_bytes(bytes(raw))
+    assert np.array_equal(_stored_expm(M), want)
+    stored.write_bytes(b"short")
+    assert np.array_equal(_stored_expm(M), want)
+    monkeypatch.setattr(kernels, "CACHE_DIR", str(tmp_path / "a-file" / "below"))
+    (tmp_path / "a-file").write_text("not a folder")
+    assert np.array_equal(_stored_expm(M), want)  # nowhere to store: computed

@@ -1,5 +1,6 @@
 """Running a composition: set every block up, call its compiled loop, name what ended it."""
 
+import sys
 from dataclasses import dataclass, field, replace
 from time import perf_counter
 
@@ -219,6 +220,8 @@ class _LanesOff(Exception):
 def _lanes_failed(comp, exc):
     """Remember a lane loop that does not compile, and say so once; a block that raised at run
     time leaves the ensemble on for the next chunk."""
+    if "numba" not in sys.modules:  # an interpreted process (rths.blocks.kernels.interpreted)
+        return
     from numba.core.errors import NumbaError
 
     if isinstance(exc, NumbaError) and comp.key() not in NO_LANES:

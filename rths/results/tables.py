@@ -14,12 +14,13 @@ from ..columns import INDICATOR_COLUMNS, MEASUREMENT_COLUMNS
 
 
 def library_versions():
-    import numba
+    from importlib.metadata import version  # numba's without importing it (an interpreted run)
+
     import pydantic
     import scipy
 
     return {
-        "python": platform.python_version(), "numpy": np.__version__, "numba": numba.__version__,
+        "python": platform.python_version(), "numpy": np.__version__, "numba": version("numba"),
         "scipy": scipy.__version__, "pandas": pd.__version__, "pyarrow": pa.__version__,
         "pydantic": pydantic.__version__,
     }

@@ -24,10 +24,12 @@ from ..indicators import global_indicator_names, global_indicators
 
 from ..columns import INDICATOR_COLUMNS, MEASUREMENT_COLUMNS  # noqa: F401
 from ..results.io import atomic_write_parquet
-_SIGNAL = TypeAdapter(SignalSpec)
-_CONTROLLER = TypeAdapter(ControllerSpec)
-_RECORD = TypeAdapter(RecordSpec)
-_SENSOR = TypeAdapter(SensorSpec)
+
+
+@lru_cache(maxsize=None)
+def _adapter(spec):
+    """The validator of a run's section, built when a run first needs it (each costs ms)."""
+    return TypeAdapter(spec)
 
 
 def _history_table(res, q):
@@ -57,7 +59,7 @@ def _history_table(res, q):
 def _desired(signal_json, fs, base_dir, plant_json):
     # a sweep over controller or plant settings tracks the same signal in every run: generate it
     # once per process (the kernel only reads d in prescribed tracking)
-    sig = _SIGNAL.validate_python(_strip_digests(json.loads(signal_json)))
+    sig = _adapter(SignalSpec).validate_python(_strip_digests(json.loads(signal_json)))
     plant = PlantParams.model_validate(json.loads(plant_json))
     return sig.generate(fs, Path(base_dir), plant)
 
@@ -72,8 +74,8 @@ def _prepare(p: dict, base_dir: Path, row: dict):
     """The run (tracking or vRTHS) ready for its loop; fills the case columns of ``row``."""
     fs = p["sample_rate_hz"]
     plant = PlantParams.model_validate(p["plant"])
-    ctrl = _CONTROLLER.validate_python(p["controller"])
-    sensors = [_SENSOR.validate_python(x) for x in p.get("sensors", ())]
+    ctrl = _adapter(ControllerSpec).validate_python(p["controller"])
+    sensors = [_adapter(SensorSpec).validate_python(x) for x in p.get("sensors", ())]
     if "signal" in p:
         d = _desired(json.dumps(p["signal"], sort_keys=True), fs, str(base_dir), json.dumps(p["plant"], sort_keys=True))
         return prepare_tracking(d, fs, ctrl, plant, p["substeps"], sensors)
@@ -108,7 +110,7 @@ def _vrths_case(vrths_json, fs, base_dir, plant_json, substeps):
     from ..vrths import prepare_ground_motion, simulate_reference
 
     v = json.loads(vrths_json)
-    rec = _RECORD.validate_python(_strip_digests(v["record"]))
+    rec = _adapter(RecordSpec).validate_python(_strip_digests(v["record"]))
     ag, gm = prepare_ground_motion(rec, Path(base_dir), fs, v["record_name"], pga_g=v.get("pga_g"),
                                    factor=v.get("factor"), pad_s=v["pad_s"], duration_s=v["duration_s"])
     frame = build_structure(v["structure"])

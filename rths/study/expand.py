@@ -242,6 +242,7 @@ def expand_runs(config: StudyConfig, raw: dict, lines: dict, source: str, base_d
                 runs.append({
                     "run_id": rid, "identity": identity, "study": cfg.study, "signal": case_name,
                     "controller": ctrl_name, "axes": axis_values, "params": params, "columns": case_cols,
+                    "ticks": int(round(duration * cfg.sample_rate_hz)),  # the run's length (not its identity)
                     "save_history": keep if isinstance(keep, bool)
                     else (case_name in keep or case_name.split("@")[0] in keep),
                 })

@@ -10,7 +10,11 @@ the built-in blocks, the status codes): any edit starts a fresh cache, and every
 the same sources (the workers of a sweep included) shares one. The folder is
 ``$RTHS_NUMBA_CACHE_DIR``, else ``$NUMBA_CACHE_DIR``, else this package's ``__pycache__``.
 
-Importing this package does not import numba; importing a kernel module does.
+Importing this package does not import numba; importing a kernel module does, except in a
+process that runs the kernels as plain Python (``RTHS_JIT=0``, :func:`interpreted`): there the
+decorators return the functions as written, and numba is never imported. ``rths run`` chooses
+that for an invocation too small to repay numba's start-up (``rths.run.engine``); the numbers are
+the same (the arithmetic is IEEE double either way, tested bit for bit in tests/test_engine.py).
 """
 
 import hashlib
@@ -26,9 +30,40 @@ _base = os.environ.get("RTHS_NUMBA_CACHE_DIR") or os.environ.get("NUMBA_CACHE_DI
 CACHE_DIR = os.path.join(_base, f"rths-{SOURCE_DIGEST}")
 
 
+def interpreted() -> bool:
+    """Whether this process runs the kernels as plain Python: ``RTHS_JIT=0`` when the kernel
+    modules are imported (a process does not switch afterwards)."""
+    return os.environ.get("RTHS_JIT", "").strip() == "0"
+
+
+if interpreted():
+    import numpy as np
+
+    np.seterr(all="ignore")  # the compiled kernels never warn of an overflow: nor do the same as written
+
+
+def _as_written(*args, **options):
+    if args and callable(args[0]) and len(args) == 1 and not options:
+        return args[0]
+    return lambda fn: fn
+
+
+def generated_njit(*args, **options):
+    """numba's ``njit`` for the generated loops (:mod:`rths.blocks.compose`), or the functions
+    as written in an interpreted process."""
+    if interpreted():
+        return _as_written(*args, **options)
+    import numba
+
+    return numba.njit(*args, **options)
+
+
 def njit(*args, **options):
     """``numba.njit(cache=True, ...)`` bound to :data:`CACHE_DIR` (numba reads its cache folder
-    when a function is decorated, so it is set around the decoration only)."""
+    when a function is decorated, so it is set around the decoration only); the function as
+    written in an interpreted process (:func:`interpreted`)."""
+    if interpreted():
+        return _as_written(*args, **options)
     import numba
 
     options.setdefault("cache", True)
