@@ -241,9 +241,11 @@ def lagrange_extrapolation_weights(order: int, eta: float):
     return w
 
 
-def build_controller(spec, fs: float, n_ticks: int, zeros=np.zeros):
+def build_controller(spec, fs: float, n_ticks: int, zeros=np.zeros, history=None, written=()):
     """Kernel arguments (CtrlConsts, CtrlArrays) for a validated controller spec; ``zeros(shape)``
-    makes the histories (a block's set-up passes its Context.zeros)."""
+    makes the histories (a block's set-up passes its Context.zeros), and ``history(shape)``
+    those named in ``written``, which the block's step writes at every tick before reading
+    them (its Context.history)."""
     if isinstance(spec, PeController):
         w = lagrange_extrapolation_weights(spec.order, spec.delay_ms * 1e-3 * fs)
         An, Bn, Cn, L = np.zeros((1, 1)), np.zeros(1), np.zeros(1), 1
@@ -296,7 +298,8 @@ def build_controller(spec, fs: float, n_ticks: int, zeros=np.zeros):
         im_w=np.ascontiguousarray(w, dtype=np.float64), An=An, Bn=Bn, Cn=Cn,
         z=np.zeros(n), z_next=np.zeros(n),
         xhat=xhat, P=np.ascontiguousarray(P, dtype=np.float64), h=np.zeros(q), Ph=np.zeros(q), S=np.zeros(1),
-        dc=zeros(n_ticks), dff=zeros(n_ticks), r=zeros(n_ticks), da=zeros(n_ticks),
-        dfb=zeros(n_ticks), xhat_hist=zeros((n_ticks, q)),
+        **{name: (history if name in written and history is not None else zeros)(shape) for name, shape in (
+            ("dc", n_ticks), ("dff", n_ticks), ("r", n_ticks), ("da", n_ticks), ("dfb", n_ticks),
+            ("xhat_hist", (n_ticks, q)))},
     )
     return consts, arrays

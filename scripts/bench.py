@@ -332,15 +332,19 @@ def _time_ensemble(prepared, spec, plant, c_consts, chunk, repeats):
         c_params(spec, plant, c_consts, len(prepared[0].d)).tofile(tmp / "params.bin")
         np.ascontiguousarray(prepared[0].d).tofile(tmp / "d.bin")
         for _ in range(repeats):
-            t0 = time.perf_counter()
-            lanes = [r for i in range(0, runs, chunk) for r in run_lanes(prepared[i:i + chunk])]
+            # chunk after chunk, each chunk's results dropped before the next, as the runner
+            # does once it has a chunk's rows (their memory is the next chunk's)
+            loops, t0 = 0.0, time.perf_counter()
+            for i in range(0, runs, chunk):
+                loops += sum(lo.kernel_s for lo in run_lanes(prepared[i:i + chunk]))
             t_lanes.append(time.perf_counter() - t0)
-            t_loops.append(sum(lo.kernel_s for lo in lanes))  # the lane loops alone (as the C figure)
+            t_loops.append(loops)  # the lane loops alone (as the C figure)
             t0 = time.perf_counter()
             singles = [pr.run() for pr in prepared]
             t_single.append(time.perf_counter() - t0)
             best, c_status, _, c_dm = run_c(C_EXE, tmp, 3)
             t_c.append(best * runs)
+    lanes = [r for i in range(0, runs, chunk) for r in run_lanes(prepared[i:i + chunk])]  # untimed: kept for the check
     identical = all(np.array_equal(pr.finish(lo).dm, si.dm) for pr, lo, si in zip(prepared, lanes, singles))
     lane_s, single_s, c_s, loop_s = min(t_lanes), min(t_single), min(t_c), min(t_loops)
     return {"runs": runs, "ok_runs": sum(si.status == "ok" for si in singles), "identical": identical,

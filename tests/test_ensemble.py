@@ -236,3 +236,56 @@ def test_an_ensemble_allocates_the_histories_once_and_a_setup_that_writes_them_s
         np.testing.assert_array_equal(lane.dm, alone.dm)
         np.testing.assert_array_equal(lane.histories["trace"], alone.histories["trace"])
         assert lane.histories["trace"][0] == 1.0 + prepared[0].d[0]
+
+
+def test_no_builtin_block_reads_memory_it_has_not_written(monkeypatch):
+    """Context.history's memory is not zeroed in an ensemble: with every fresh arena full of NaN
+    and nothing reused, every built-in controller on every built-in plant, a diverging lane
+    among them, must give its single run's result in every field."""
+    import rths.blocks.run as run
+    from rths.controllers import AtsController, ImController, KfAdcController, NoneController, PeController
+
+    monkeypatch.setattr(run, "_POOL", [])
+    monkeypatch.setattr(run, "_fresh_memory", lambda n: np.full(n, np.nan))
+    monkeypatch.setattr(run, "ARENA_POOL_BYTES", 0)
+    specs = [NoneController(type="none"), ImController(type="im"), PeController(type="pe", delay_ms=20.0),
+             KfAdcController(type="kf_adc", theta0=[2.0, -1.5, 0.8, -0.3]), AemAcController(type="aem_ac"),
+             AemAcController(type="aem_ac", regressor="causal"), ProposedController(type="proposed"),
+             AtsController(type="ats")]
+    plants = [PlantParams(), PlantParams(model="ideal"), PlantParams(model="silva2020")]
+    unstable = ProposedController(type="proposed", integral="raw", ki=3.0)
+    diverged = 0
+    for spec in specs:
+        for plant in plants:
+            prepared = _prepared([spec, spec, unstable if plant.model != "ideal" else spec],
+                                 [plant, PlantParams(**{**plant.model_dump(), "damper": {"i": 1.5}}), plant], seconds=0.5)
+            prepared = prepared[:2] if spec.type != "proposed" else prepared
+            for pr, loop in zip(prepared, run_lanes(prepared)):
+                lane, alone = pr.finish(loop), pr.run()
+                diverged += alone.status != "ok"
+                for name in ("d", "dc", "dm", "force", "dff", "da", "dfb", "xhat"):
+                    np.testing.assert_array_equal(getattr(lane, name), getattr(alone, name), err_msg=f"{spec.type} {name}")
+                assert (lane.status, lane.fail_time_s == alone.fail_time_s or np.isnan(alone.fail_time_s)) == (alone.status, True)
+                assert lane.histories.keys() == alone.histories.keys()
+                for name in lane.histories:
+                    np.testing.assert_array_equal(lane.histories[name], alone.histories[name])
+    assert diverged >= 1
+
+
+def test_an_arena_is_reused_only_when_nothing_refers_to_it(monkeypatch):
+    import rths.blocks.run as run
+
+    monkeypatch.setattr(run, "_POOL", [])
+    a, b = run._arena([(2, 3), (4,)], [False, True])
+    assert not b.any() and len(run._POOL) == 1
+    a[:] = 7.0
+    c, d = run._arena([(2, 3), (4,)], [False, True])  # a and b are alive: fresh memory
+    assert len(run._POOL) == 2 and not np.shares_memory(a, c)
+    first = run._POOL[0].ctypes.data  # its address (a reference would keep it in use)
+    del a, b
+    e, f = run._arena([(2, 3), (4,)], [False, True])  # the first arena is free again
+    assert e.ctypes.data == first and (e == 7.0).all() and not f.any()  # history memory kept, zeros zeroed
+    assert not np.shares_memory(e, c)
+    monkeypatch.setattr(run, "ARENA_POOL_BYTES", 0)
+    run._arena([(5,)], [True])
+    assert len(run._POOL) <= 2  # the pool does not grow beyond its bytes

@@ -90,9 +90,23 @@ class Context:
             return zeros_placeholder(shape)
         return np.zeros(shape)
 
+    def history(self, shape):
+        """A float64 array for a history that the step writes at index k on tick k before it
+        reads index k, and of which it never reads an index it has not written (the commands,
+        the feedforward, an estimate's history): ``np.zeros(shape)`` for one run; in an
+        ensemble, a placeholder for memory that the ensemble does not zero again (it reuses its
+        chunks' memory: zeroing 2 MB a run again cost a tenth of an ensemble's time). What a
+        step reads before writing, or reads as zeros it never wrote, takes :meth:`zeros`: the
+        ensemble tests give these placeholders memory full of NaN, and any such read shows."""
+        if self.lanes:
+            return np.broadcast_to(_UNSET, shape if isinstance(shape, tuple) else (shape,))
+        return np.zeros(shape)
+
 
 _ZERO = np.zeros((), dtype=np.float64)
 _ZERO.flags.writeable = False
+_UNSET = np.zeros((), dtype=np.float64)  # Context.history's placeholders: views of this one
+_UNSET.flags.writeable = False
 
 
 def zeros_placeholder(shape) -> np.ndarray:
@@ -101,13 +115,24 @@ def zeros_placeholder(shape) -> np.ndarray:
     return np.broadcast_to(_ZERO, shape if isinstance(shape, tuple) else (shape,))
 
 
-def is_placeholder(value) -> bool:
+def _placeholder_base(value):
     if not isinstance(value, np.ndarray) or value.flags.writeable:
-        return False
+        return None
     base = value
     while base.base is not None and isinstance(base.base, np.ndarray):
         base = base.base
-    return base is _ZERO
+    return base if base is _ZERO or base is _UNSET else None
+
+
+def is_placeholder(value) -> bool:
+    """Whether ``value`` is a placeholder of :meth:`Context.zeros` or :meth:`Context.history`."""
+    return _placeholder_base(value) is not None
+
+
+def needs_zeros(value) -> bool:
+    """Whether the memory for a placeholder must be zeros (:meth:`Context.zeros`) rather than
+    anything (:meth:`Context.history`)."""
+    return _placeholder_base(value) is _ZERO
 
 
 class Block:

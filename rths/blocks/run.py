@@ -1,6 +1,7 @@
 """Running a composition: set every block up, call its compiled loop, name what ended it."""
 
 import sys
+import threading
 from dataclasses import dataclass, field, replace
 from time import perf_counter
 
@@ -9,7 +10,7 @@ import numpy as np
 from .status import STATUS_BOUND, STATUS_ERROR, STATUS_NONFINITE, STATUS_OK, STATUS_STROKE
 from .compose import (CULPRIT_CONTROLLER, CULPRIT_PLANT, CULPRIT_SENSOR0, CULPRIT_SUBSTRUCTURE,
                       Composition, composed_loop)
-from .protocol import check_state, is_placeholder
+from .protocol import check_state, is_placeholder, needs_zeros
 
 STATUS_WORDS = {STATUS_OK: "ok", STATUS_NONFINITE: "diverged", STATUS_STROKE: "diverged",
                 STATUS_BOUND: "diverged", STATUS_ERROR: "diverged"}
@@ -126,16 +127,54 @@ def lane_key(comp: Composition, states, N: int):
     return (comp.key(), N, tuple(sig(s) for s in states))
 
 
-def _arena(shapes):
-    """Zero float64 arrays of these shapes, carved from one allocation rather than one each (a
-    chunk's fresh histories; measured 2.99 -> 2.87 ms per run of an ensemble)."""
+ARENA_POOL_BYTES = 256 * 2**20
+"""The ensembles' memory kept for reuse in a process (a chunk of 64 runs of 20 s at 1024 Hz
+holds 128 MB of histories)."""
+
+_POOL = []  # arenas (1-D float64): reused once nothing refers to them any more
+_POOL_LOCK = threading.Lock()
+_FREE_REFS = 3  # the pool's list, the loop variable and getrefcount's argument
+_fresh_memory = np.empty  # the tests give NaN here: a block that reads a Context.history before writing it shows
+
+
+def _arena(shapes, zeroed):
+    """Float64 arrays of these shapes, carved from one allocation rather than one each (a
+    chunk's fresh histories; measured 2.99 -> 2.87 ms per run of an ensemble), zeros where
+    ``zeroed`` says, else whatever the memory held (Context.history).
+
+    The memory is an earlier call's when every array carved from it has gone (each view holds
+    a reference to it: none is handed out twice): fresh memory costs its page faults again,
+    and zeroing it again a memset; together about a tenth of an ensemble (3.11 -> 2.77 ms per
+    run of ``proposed``, 256 runs of 20 s)."""
     sizes = [int(np.prod(shape)) for shape in shapes]
-    memory = np.zeros(sum(sizes))
-    out, at = [], 0
-    for shape, n in zip(shapes, sizes):
-        out.append(memory[at:at + n].reshape(shape))
-        at += n
+    total = sum(sizes)
+    with _POOL_LOCK:  # threads of one process (a Dask worker's) never share an arena
+        memory = candidate = None
+        for candidate in _POOL:
+            if candidate.size == total and sys.getrefcount(candidate) == _FREE_REFS:
+                memory = candidate
+                break
+        del candidate
+        if memory is None:
+            memory = _fresh_memory(total)
+            _POOL.append(memory)
+            _trim_pool(memory)
+        out, at = [], 0
+        for shape, n, zero in zip(shapes, sizes, zeroed):
+            part = memory[at:at + n]
+            if zero:
+                part.fill(0.0)
+            out.append(part.reshape(shape))
+            at += n
     return out
+
+
+def _trim_pool(keep):
+    """At most ARENA_POOL_BYTES in the pool: the oldest free arenas go first; an arena still in
+    use leaves the pool (its memory goes with its last view)."""
+    while sum(a.nbytes for a in _POOL) > ARENA_POOL_BYTES and len(_POOL) > 1:
+        free = [i for i in range(len(_POOL)) if _POOL[i] is not keep and sys.getrefcount(_POOL[i]) == _FREE_REFS - 1]
+        del _POOL[free[0] if free else next(i for i in range(len(_POOL)) if _POOL[i] is not keep)]
 
 
 def _stack(block, states, ready=None):
@@ -270,13 +309,14 @@ def run_lanes(prepared):
         blocks = [block for _, block, _ in group[0][1]]
         M, N = len(group), len(prepared[group[0][0]].d)
         lane_states = [[states[j] for _, _, states in group] for j in range(len(blocks))]
-        fresh = [(j, name, (M, *getattr(sts[0], name).shape)) for j, sts in enumerate(lane_states)
+        fresh = [(j, name, (M, *getattr(sts[0], name).shape), any(needs_zeros(getattr(st, name)) for st in sts))
+                 for j, sts in enumerate(lane_states)
                  for name in blocks[j].State._fields if all(is_placeholder(getattr(st, name)) for st in sts)]
-        dm, force, dc, *zeros = _arena([(M, N)] * 3 + [shape for _, _, shape in fresh])
-        dm.fill(np.nan)
-        force.fill(np.nan)
+        # d^m, the force and the command: written at every tick a lane runs, read up to k_stop only
+        dm, force, dc, *zeros = _arena([(M, N)] * 3 + [shape for _, _, shape, _ in fresh],
+                                       [False] * 3 + [zero for _, _, _, zero in fresh])
         ready = {}
-        for (j, name, _), z in zip(fresh, zeros):
+        for (j, name, _, _), z in zip(fresh, zeros):
             ready.setdefault(j, {})[name] = z
         stacked = [_stack(block, lane_states[j], ready.get(j, {})) for j, block in enumerate(blocks)]
         d = np.ascontiguousarray(np.stack([prepared[i].d for i, _, _ in group]))

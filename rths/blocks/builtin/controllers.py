@@ -55,8 +55,15 @@ class FirState(NamedTuple):
     xhat_hist: np.ndarray  # (N, 0)
 
 
+# the histories each step writes at every tick before reading them (Context.history); the
+# others are zeros the step reads or never writes (Context.zeros)
+FIR_WRITTEN = ("dff",)
+AEM_WRITTEN = ("dc", "dff", "r", "da", "dfb", "xhat_hist")
+KFADC_WRITTEN = ("dc", "dff", "xhat_hist")
+
+
 def _fir_setup(params, ctx):
-    c, a = build_controller(params, ctx.fs, ctx.n_ticks, ctx.zeros)
+    c, a = build_controller(params, ctx.fs, ctx.n_ticks, ctx.zeros, ctx.history, FIR_WRITTEN)
     return FirState(a.im_w, int(c.L), a.dff, ctx.zeros(ctx.n_ticks), ctx.zeros(ctx.n_ticks),
                     np.zeros((ctx.n_ticks, 0)))
 
@@ -118,7 +125,7 @@ class AemState(NamedTuple):
 
 
 def _aem_setup(params, ctx):
-    c, a = build_controller(params, ctx.fs, ctx.n_ticks, ctx.zeros)
+    c, a = build_controller(params, ctx.fs, ctx.n_ticks, ctx.zeros, ctx.history, AEM_WRITTEN)
     return AemState(a.im_w, int(c.L), int(c.q), float(c.R), int(c.regressor),
                     1 if isinstance(params, ProposedController) else 0, float(c.kp), float(c.ki),
                     float(c.integral_step), a.An, a.Bn, a.Cn, a.z, a.z_next, a.xhat, a.P, a.h, a.Ph, a.S, a.dc,
@@ -208,8 +215,8 @@ class KfAdcBlock(ControllerBlock):
 
     @staticmethod
     def setup(params, ctx):
-        c, a = build_controller(params, ctx.fs, ctx.n_ticks, ctx.zeros)
-        z = np.zeros(ctx.n_ticks)
+        c, a = build_controller(params, ctx.fs, ctx.n_ticks, ctx.zeros, ctx.history, KFADC_WRITTEN)
+        z = ctx.history(ctx.n_ticks)  # d^m, written before it is read
         return KfAdcState(int(c.q), int(c.L), float(c.R), a.xhat, a.P, a.h, a.Ph, z, a.dc, a.dff, a.da, a.dfb,
                           a.xhat_hist)
 
