@@ -1,0 +1,170 @@
+"""Probe of a data layout for the ensembles (issue "Ensembles", the open 2x target): the
+additive-error controller's step (inverse model, nominal simulator, Kalman update, adaptive
+term, PI) for 8 lanes, written two ways over the same inputs:
+
+* ``per_lane``: in the form of the composed lane loop today (the loops of the built-in
+  ``_aem_step``, lane after lane, every array lane-first ``x[m, ...]``, rths's own
+  ``kf_update``);
+* ``lane_innermost``: every array lane-innermost (``x[..., m]``, 8 lanes a row) and the
+  histories tick-major, so that each operation runs over 8 lanes at once.
+
+Both must give the same bits (checked); the script prints ns per lane and tick of each. It is
+a measurement for the next step of the ensembles, not code rths runs: no plant, a synthetic d^m.
+
+    python scripts/lanes_layout_probe.py [--repeats 5]
+"""
+
+import argparse
+import time
+
+import numpy as np
+from numba import njit
+
+from rths.blocks.kernels.kalman import kf_update  # noqa: E402 - after numba's import
+
+
+@njit(cache=False)
+def per_lane(N, M, d, dmeas, w, An, Bn, Cn, z, zn, xhat, P, h, Ph, S, R, kp, ki, dc, dff, r, da, dfb, xh):
+    q = xhat.shape[1]; n = z.shape[1]; nw = w.shape[1]
+    for k in range(N):
+        for m in range(M):
+            acc = 0.0
+            for i in range(min(nw, k + 1)):
+                acc += w[m, i] * d[m, k - i]
+            dff[m, k] = acc
+            y = 0.0
+            for i in range(n):
+                y += Cn[m, i] * z[m, i]
+            de = dmeas[m, k] - y
+            acc2 = 0.0
+            for i in range(min(nw, k + 1)):
+                acc2 += w[m, i] * dff[m, k - i]
+            r[m, k] = -acc2
+            a = 0.0
+            for j in range(min(q, k + 1)):
+                a += xhat[m, j] * r[m, k - j]
+            da[m, k] = a
+            xi = d[m, k] - dmeas[m, k]
+            S[m] += xi * (1.0 / 1024.0)
+            fb = kp[m] * xi + ki[m] * S[m]
+            dfb[m, k] = fb
+            c = acc + a + fb
+            dc[m, k] = c
+            for i in range(n):
+                t = Bn[m, i] * c
+                for j in range(n):
+                    t += An[m, i, j] * z[m, j]
+                zn[m, i] = t
+            for i in range(n):
+                z[m, i] = zn[m, i]
+            for j in range(q):
+                i = k - j
+                h[m, j] = dc[m, i] if i >= 0 else 0.0
+            kf_update(xhat[m], P[m], h[m], de, R[m], Ph[m])
+            for j in range(q):
+                xh[m, k, j] = xhat[m, j]
+
+@njit(cache=False, error_model="numpy")
+def lane_innermost(N, d, dmeas, w, An, Bn, Cn, z, zn, xhat, P, h, Ph, S, R, kp, ki, dc, dff, r, da, dfb, xh):
+    # every array lane-innermost: (..., 8); the histories tick-major (N, 8)
+    q = xhat.shape[0]; n = z.shape[0]; nw = w.shape[0]
+    s = np.empty(8); innov = np.empty(8); y = np.empty(8); c = np.empty(8)
+    for k in range(N):
+        for m in range(8):
+            dff[k, m] = 0.0
+        for i in range(min(nw, k + 1)):
+            for m in range(8):
+                dff[k, m] += w[i, m] * d[k - i, m]
+        for m in range(8):
+            y[m] = 0.0
+        for i in range(n):
+            for m in range(8):
+                y[m] += Cn[i, m] * z[i, m]
+        for m in range(8):
+            r[k, m] = 0.0
+        for i in range(min(nw, k + 1)):
+            for m in range(8):
+                r[k, m] += w[i, m] * dff[k - i, m]
+        for m in range(8):
+            r[k, m] = -r[k, m]
+            da[k, m] = 0.0
+        for j in range(min(q, k + 1)):
+            for m in range(8):
+                da[k, m] += xhat[j, m] * r[k - j, m]
+        for m in range(8):
+            xi = d[k, m] - dmeas[k, m]
+            S[m] += xi * (1.0 / 1024.0)
+            dfb[k, m] = kp[m] * xi + ki[m] * S[m]
+            c[m] = dff[k, m] + da[k, m] + dfb[k, m]
+            dc[k, m] = c[m]
+        for i in range(n):
+            for m in range(8):
+                zn[i, m] = Bn[i, m] * c[m]
+            for j in range(n):
+                for m in range(8):
+                    zn[i, m] += An[i, j, m] * z[j, m]
+        for i in range(n):
+            for m in range(8):
+                z[i, m] = zn[i, m]
+        for j in range(q):
+            for m in range(8):
+                h[j, m] = dc[k - j, m] if k - j >= 0 else 0.0
+        for m in range(8):
+            s[m] = R[m]; innov[m] = dmeas[k, m] - y[m]
+        for i in range(q):
+            for m in range(8):
+                Ph[i, m] = 0.0
+            for j in range(q):
+                for m in range(8):
+                    Ph[i, m] += P[i, j, m] * h[j, m]
+            for m in range(8):
+                s[m] += h[i, m] * Ph[i, m]
+                innov[m] -= h[i, m] * xhat[i, m]
+        for i in range(q):
+            for m in range(8):
+                xhat[i, m] += Ph[i, m] * (innov[m] / s[m])
+        for i in range(q):
+            for j in range(q):
+                for m in range(8):
+                    P[i, j, m] -= Ph[i, m] * (1.0 / s[m]) * Ph[j, m]
+        for j in range(q):
+            for m in range(8):
+                xh[k, j, m] = xhat[j, m]
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--repeats", type=int, default=5, help="timings of each (default 5; the first compiles)")
+    args = ap.parse_args()
+    N, M, q, n, nw = 20480, 8, 4, 2, 3
+    rng = np.random.default_rng(1)
+    d = np.ascontiguousarray(0.005 * np.sin(np.arange(N)[None, :] * 2 * np.pi * 2 / 1024 + rng.uniform(0, 1, (M, 1))))
+    dmeas = np.ascontiguousarray(np.roll(d, 10, axis=1) * 0.98)
+    w = rng.normal(size=(M, nw)); An = np.tile(np.array([[0.9, -0.1], [0.01, 1.0]]), (M, 1, 1)); Bn = np.tile([0.01, 0.0], (M, 1)); Cn = np.tile([0.0, 1.0], (M, 1))
+    def fresh_aos():
+        return dict(z=np.zeros((M, n)), zn=np.zeros((M, n)), xhat=np.zeros((M, q)), P=np.tile(np.eye(q), (M, 1, 1)), h=np.zeros((M, q)),
+                    Ph=np.zeros((M, q)), S=np.zeros(M), R=np.full(M, 1e-4), kp=np.full(M, 2.0), ki=np.full(M, 1.0),
+                    dc=np.zeros((M, N)), dff=np.zeros((M, N)), r=np.zeros((M, N)), da=np.zeros((M, N)), dfb=np.zeros((M, N)), xh=np.zeros((M, N, q)))
+    def to_soa(a):
+        out = {}
+        for k, v in a.items():
+            if v.ndim == 1: out[k] = v.copy()
+            elif k in ("dc", "dff", "r", "da", "dfb"): out[k] = np.ascontiguousarray(v.T)
+            elif k == "xh": out[k] = np.ascontiguousarray(np.transpose(v, (1, 2, 0)))
+            else: out[k] = np.ascontiguousarray(np.moveaxis(v, 0, -1))
+        return out
+    for rep in range(args.repeats):
+        A = fresh_aos(); t0 = time.perf_counter()
+        per_lane(N, M, d, dmeas, w, An, Bn, Cn, A["z"], A["zn"], A["xhat"], A["P"], A["h"], A["Ph"], A["S"], A["R"], A["kp"], A["ki"], A["dc"], A["dff"], A["r"], A["da"], A["dfb"], A["xh"])
+        ta = time.perf_counter() - t0
+        B = to_soa(fresh_aos()); dT, dmT = np.ascontiguousarray(d.T), np.ascontiguousarray(dmeas.T)
+        wT, AnT, BnT, CnT = np.ascontiguousarray(w.T), np.ascontiguousarray(np.moveaxis(An, 0, -1)), np.ascontiguousarray(Bn.T), np.ascontiguousarray(Cn.T)
+        t0 = time.perf_counter()
+        lane_innermost(N, dT, dmT, wT, AnT, BnT, CnT, B["z"], B["zn"], B["xhat"], B["P"], B["h"], B["Ph"], B["S"], B["R"], B["kp"], B["ki"], B["dc"], B["dff"], B["r"], B["da"], B["dfb"], B["xh"])
+        tb = time.perf_counter() - t0
+        same = np.array_equal(A["dc"], B["dc"].T) and np.array_equal(A["xh"], np.transpose(B["xh"], (2, 0, 1)))
+        print(f"per lane {1e9 * ta / (N * M):6.1f} ns a lane and tick, lane-innermost {1e9 * tb / (N * M):6.1f}, "
+                  f"ratio {ta / tb:.2f}, the same bits: {same}")
+
+
+if __name__ == "__main__":
+    main()
