@@ -64,27 +64,29 @@ def per_lane(N, M, d, dmeas, w, An, Bn, Cn, z, zn, xhat, P, h, Ph, S, R, kp, ki,
             for j in range(q):
                 xh[m, k, j] = xhat[m, j]
 
+@njit(cache=False, inline="always")
+def _taps(w, seq, k, out):
+    """out[k] = sum_i w[i] seq[k - i] for 8 lanes at once (the inverse model's taps)."""
+    for m in range(8):
+        out[k, m] = 0.0
+    for i in range(min(w.shape[0], k + 1)):
+        for m in range(8):
+            out[k, m] += w[i, m] * seq[k - i, m]
+
+
 @njit(cache=False, error_model="numpy")
 def lane_innermost(N, d, dmeas, w, An, Bn, Cn, z, zn, xhat, P, h, Ph, S, R, kp, ki, dc, dff, r, da, dfb, xh):
     # every array lane-innermost: (..., 8); the histories tick-major (N, 8)
-    q = xhat.shape[0]; n = z.shape[0]; nw = w.shape[0]
+    q = xhat.shape[0]; n = z.shape[0]
     s = np.empty(8); innov = np.empty(8); y = np.empty(8); c = np.empty(8)
     for k in range(N):
-        for m in range(8):
-            dff[k, m] = 0.0
-        for i in range(min(nw, k + 1)):
-            for m in range(8):
-                dff[k, m] += w[i, m] * d[k - i, m]
+        _taps(w, d, k, dff)
         for m in range(8):
             y[m] = 0.0
         for i in range(n):
             for m in range(8):
                 y[m] += Cn[i, m] * z[i, m]
-        for m in range(8):
-            r[k, m] = 0.0
-        for i in range(min(nw, k + 1)):
-            for m in range(8):
-                r[k, m] += w[i, m] * dff[k - i, m]
+        _taps(w, dff, k, r)
         for m in range(8):
             r[k, m] = -r[k, m]
             da[k, m] = 0.0

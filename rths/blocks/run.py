@@ -133,7 +133,7 @@ holds 128 MB of histories)."""
 
 _POOL = []  # arenas (1-D float64): reused once nothing refers to them any more
 _POOL_LOCK = threading.Lock()
-_FREE_REFS = 3  # the pool's list, the loop variable and getrefcount's argument
+_FREE_REFS = 3  # in _free_arena: the pool's list, the loop variable and getrefcount's argument
 _fresh_memory = np.empty  # the tests give NaN here: a block that reads a Context.history before writing it shows
 
 
@@ -149,12 +149,7 @@ def _arena(shapes, zeroed):
     sizes = [int(np.prod(shape)) for shape in shapes]
     total = sum(sizes)
     with _POOL_LOCK:  # threads of one process (a Dask worker's) never share an arena
-        memory = candidate = None
-        for candidate in _POOL:
-            if candidate.size == total and sys.getrefcount(candidate) == _FREE_REFS:
-                memory = candidate
-                break
-        del candidate
+        memory = _free_arena(total)
         if memory is None:
             memory = _fresh_memory(total)
             _POOL.append(memory)
@@ -169,12 +164,24 @@ def _arena(shapes, zeroed):
     return out
 
 
+def _free_arena(size=None, exclude=None):
+    """The oldest arena of the pool that nothing outside it refers to (of ``size`` elements,
+    when given), or None."""
+    for candidate in _POOL:
+        if (size is None or candidate.size == size) and candidate is not exclude \
+                and sys.getrefcount(candidate) == _FREE_REFS:
+            return candidate
+    return None
+
+
 def _trim_pool(keep):
     """At most ARENA_POOL_BYTES in the pool: the oldest free arenas go first; an arena still in
     use leaves the pool (its memory goes with its last view)."""
     while sum(a.nbytes for a in _POOL) > ARENA_POOL_BYTES and len(_POOL) > 1:
-        free = [i for i in range(len(_POOL)) if _POOL[i] is not keep and sys.getrefcount(_POOL[i]) == _FREE_REFS - 1]
-        del _POOL[free[0] if free else next(i for i in range(len(_POOL)) if _POOL[i] is not keep)]
+        victim = _free_arena(exclude=keep)
+        if victim is None:
+            victim = next(a for a in _POOL if a is not keep)
+        del _POOL[[a is victim for a in _POOL].index(True)]
 
 
 def _stack(block, states, ready=None):
