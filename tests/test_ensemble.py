@@ -289,3 +289,30 @@ def test_an_arena_is_reused_only_when_nothing_refers_to_it(monkeypatch):
     monkeypatch.setattr(run, "ARENA_POOL_BYTES", 0)
     run._arena([(5,)], [True])
     assert len(run._POOL) <= 2  # the pool does not grow beyond its bytes
+
+
+def test_the_additive_error_lanes_step_equals_each_runs_own_step_in_a_mixed_block():
+    """aem_ac and proposed step their lanes at once, lane-innermost (kernels.aem_lanes): a block
+    of fewer lanes than LANE_BLOCK that mixes the regressor modes, the tap spacings L and the
+    initial covariance, with a lane that diverges, gives every run its single run's numbers."""
+    from rths.blocks.kernels import LANE_BLOCK, aem_lanes
+    from rths.controllers import REGRESSOR_AHEAD, REGRESSOR_CAUSAL
+
+    assert (aem_lanes.CAUSAL, aem_lanes.AHEAD) == (REGRESSOR_CAUSAL, REGRESSOR_AHEAD)
+    specs = [AemAcController(type="aem_ac"), AemAcController(type="aem_ac", regressor="causal"),
+             AemAcController(type="aem_ac", spacing=3), AemAcController(type="aem_ac", regressor="causal", spacing=2,
+                                                                         P0=10.0)]
+    plants = [PlantParams(actuator={"m": m}) for m in (80.0, 70.0, 90.0, 85.0)]
+    proposed = [ProposedController(type="proposed", spacing=2), ProposedController(type="proposed", regressor="causal"),
+                ProposedController(type="proposed", integral="raw", ki=3.0)]  # the last one diverges
+    for group, ps in ((specs, plants), (proposed, plants[:3])):
+        assert len(group) < LANE_BLOCK
+        prepared = _prepared(group, ps, seconds=1.5)
+        diverged = 0
+        for pr, loop in zip(prepared, run_lanes(prepared)):
+            lane, alone = pr.finish(loop), pr.run()
+            diverged += alone.status != "ok"
+            assert (lane.status, lane.n_ticks) == (alone.status, alone.n_ticks)
+            for field in ("dc", "dm", "force", "dff", "da", "dfb", "xhat"):
+                np.testing.assert_array_equal(getattr(lane, field), getattr(alone, field), err_msg=field)
+        assert diverged == (1 if group is proposed else 0)

@@ -168,7 +168,8 @@ def loop_source(comp: Composition) -> str:
 
 
 def _tick(comp, aliases, stop, lane=None, d_name="d"):
-    """The tick's steps 1-7 (through the command): source lines."""
+    """The tick's steps 1-7 (through the command): source lines, in three parts: up to the
+    controller, the controller's step (its output in ``dc``), and from the command's check on."""
     tick = []
 
     def add(prefix, block, fname, inputs, outputs):
@@ -206,14 +207,16 @@ def _tick(comp, aliases, stop, lane=None, d_name="d"):
         tick += [f"{at('d')} = d_k"]
     tick += [f"if abs({at('d')} - x_meas) > {lim('error_limit')}:", *stop(4, CULPRIT_LOOP)]
     # 6-7: the command
+    before, tick = tick, []
     add("c_", comp.controller, "step", ["k", d_name, "x_meas", "f_meas"], "dc")
+    controller, tick = tick, []
     tick += ["if not np.isfinite(dc):", *stop(1, CULPRIT_CONTROLLER)]
     for i, b in enumerate(comp.sensors):
         if "command" in b.functions():
             add(f"s{i}_", b, "command", ["k", "dc"], "dc")
             tick += ["if not np.isfinite(dc):", *stop(1, CULPRIT_SENSOR0 + i)]
     tick += [f"{at('dc_out')} = dc"]
-    return tick
+    return before, controller, tick
 
 
 def _unpack(comp):
@@ -225,7 +228,7 @@ def _single_loop(comp, aliases):
         return [f"    status = {code}", f"    culprit = {who}", "    k_stop = k", "    break"]
 
     states = ", ".join(f"{prefix}state" for prefix, _ in comp.roles())
-    tick = _tick(comp, aliases, stop)
+    tick = [line for part in _tick(comp, aliases, stop) for line in part]
     # 8-9: the plant and the substructure advance
     tick += _body("p_", comp.plant, "step", ["k", "dc"], None, aliases[comp.plant.__module__])
     if comp.substructure is not None:
@@ -237,11 +240,19 @@ def _single_loop(comp, aliases):
             *["    " + line for line in body]]
 
 
+def lanes_innermost(block) -> bool:
+    """Whether an ensemble stacks ``block``'s state lane-innermost, :data:`LANE_BLOCK` lanes (a
+    controller with ``step_lanes``, see :mod:`rths.blocks.protocol`); else lane first."""
+    return block.kind == "controller" and getattr(block, "step_lanes", None) is not None
+
+
 def _lane_loop(comp, aliases, records):
     """Every lane (run) of a chunk advanced tick by tick, lane after lane: each lane's arithmetic
     is the single loop's, in the same order (results bit-identical); a lane that stops is
     masked out with its status, the others go on. A plant with ``step_lanes`` advances all
-    lanes in one pass (the servo and benchmark plants: vectorised across lanes)."""
+    lanes in one pass (the servo and benchmark plants: vectorised across lanes); so does a
+    controller with ``step_lanes``, between the lanes' checks and their commands' (its inputs
+    gathered lane-innermost: ``d_t`` (N, LANE_BLOCK) tick-major, ``dm_t`` and ``f_t``)."""
     import typing
 
     def stop(code, who):
@@ -265,9 +276,20 @@ def _lane_loop(comp, aliases, records):
     states = ", ".join(f"{prefix}state" for prefix, _ in comp.roles())
     prologue = []
     for prefix, block in comp.roles():
-        prologue += records_of(prefix, block)
-    tick = _tick(comp, aliases, stop, lane="m", d_name=("lane", "d"))
-    pass_a = per_lane(prologue + tick + ["dc_lane[m] = dc", "f_lane[m] = f_meas"])
+        if not lanes_innermost(block):
+            prologue += records_of(prefix, block)
+    before, controller, after = _tick(comp, aliases, stop, lane="m", d_name=("lane", "d"))
+    if lanes_innermost(comp.controller):
+        sensors = [line for i, b in enumerate(comp.sensors) for line in records_of(f"s{i}_", b)]
+        pass_a = per_lane(prologue + before + ["d_t[k, m] = d[m, k]", "dm_t[m] = x_meas", "f_t[m] = f_meas",
+                                               "f_lane[m] = f_meas"])
+        pass_a += ["    " + line for line in inline_function(
+            comp.controller.step_lanes, "c_", {"k": "k", "d": "d_t", "dm": "dm_t", "f": "f_t", "alive": "alive",
+                                               "dc": "dc_lane"}, None, aliases[comp.controller.__module__],
+            state_fields(comp.controller))]
+        pass_a += per_lane(sensors + ["dc = dc_lane[m]"] + after + ["dc_lane[m] = dc"])
+    else:
+        pass_a = per_lane(prologue + before + controller + after + ["dc_lane[m] = dc", "f_lane[m] = f_meas"])
     plant_lanes = getattr(comp.plant, "step_lanes", None)
     if plant_lanes is not None:
         pass_b = ["    " + line for line in inline_function(
@@ -287,7 +309,7 @@ def _lane_loop(comp, aliases, records):
     # stacked array, or an array handed to a helper, costs nothing then
     return ["@njit(cache=True, _nrt=False)",
             "def loop_lanes(N, M, d, dm, force, dc_out, stroke_limit, error_limit, status, k_stop, culprit, alive, dc_lane,",
-            f"               f_lane, {states}):",
+            f"               f_lane, d_t, dm_t, f_t, {states}):",
             *["    " + line for line in body]]
 
 
@@ -304,7 +326,9 @@ def composed_loop(comp: Composition, lanes: bool = False):
     *states) -> (status, k_stop, culprit)``; states in :meth:`Composition.roles` order. With
     ``lanes``, the ensemble loop ``loop_lanes(N, M, d, dm, force, dc_out, stroke_limit,
     error_limit, status, k_stop, culprit, *states)`` (every array with the lane first; the
-    status arrays written per lane), or None when a block's state cannot be stacked."""
+    status arrays written per lane; ``alive``, ``dc_lane``, ``f_lane``, ``dm_t``, ``f_t`` at least
+    LANE_BLOCK long, ``d_t`` (N, LANE_BLOCK) zeros where the controller has ``step_lanes``), or
+    None when a block's state cannot be stacked."""
     module = _composed_module(comp)
     return getattr(module, "loop_lanes", None) if lanes else module.loop
 

@@ -37,6 +37,14 @@ A block is a class with
   ``k`` is the tick, ``d`` the desired displacement history (N,) (read up to ``d[k]``), ``dm``
   and ``f`` the measured displacement [m] and force [N] at t_k.
 * ``histories``: ``{column: field}``, state arrays of N rows saved as time histories.
+* optional, for ensembles: a plant's ``step_lanes(s, k, dc, alive)`` advances every lane of a
+  chunk at once, its state stacked lane first (field value ``v`` of lane m at ``v[m]``). A
+  controller's ``step_lanes(s, k, d, dm, f, alive, dc)`` steps a block of
+  :data:`rths.blocks.kernels.LANE_BLOCK` lanes at once, its state stacked lane-innermost
+  (``v[..., m]``: numbers (B,), arrays (*shape, B); lanes past the chunk's runs repeat lane 0 and
+  are never alive); ``d`` is (N, B) tick-major, ``dm`` and ``f`` (B,), ``alive`` (B,) bool; it
+  writes each lane's command into ``dc`` (B,), and stores nothing for a lane that is not alive
+  (work arrays aside). Either must give each lane the bits of its ``step``.
 
 The per-tick functions are not called: :mod:`rths.blocks.compose` writes their bodies into
 one loop per composition of blocks (see :mod:`rths.blocks.inline` for why and for the rules a

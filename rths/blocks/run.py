@@ -10,6 +10,7 @@ import numpy as np
 from .status import STATUS_BOUND, STATUS_ERROR, STATUS_NONFINITE, STATUS_OK, STATUS_STROKE
 from .compose import (CULPRIT_CONTROLLER, CULPRIT_PLANT, CULPRIT_SENSOR0, CULPRIT_SUBSTRUCTURE,
                       Composition, composed_loop)
+from .kernels import LANE_BLOCK
 from .protocol import check_state, is_placeholder, needs_zeros
 
 STATUS_WORDS = {STATUS_OK: "ok", STATUS_NONFINITE: "diverged", STATUS_STROKE: "diverged",
@@ -185,11 +186,16 @@ def _trim_pool(keep):
 
 
 def _stack(block, states, ready=None):
-    """One State whose fields hold every lane (lane first); ``ready``: {field: the zero array to
-    use} for fields whose every lane is a placeholder."""
-    from .compose import lane_kinds
+    """One State whose fields hold every lane: lane first, or lane-innermost over LANE_BLOCK
+    lanes for a block that :func:`rths.blocks.compose.lanes_innermost` says (the lanes after the
+    runs' repeat lane 0, and are never alive); ``ready``: {field: the array to use} for fields
+    whose every lane is a placeholder."""
+    from .compose import lane_kinds, lanes_innermost
 
     kinds = lane_kinds(block)
+    innermost = lanes_innermost(block)
+    if innermost:
+        states = list(states) + [states[0]] * (LANE_BLOCK - len(states))
     ready = ready or {}
     fields = []
     for name in block.State._fields:
@@ -198,9 +204,10 @@ def _stack(block, states, ready=None):
         if name in ready:
             fields.append(ready[name])
         elif kind == "array":
-            fields.append(_stack_arrays(values))
+            fields.append(_stack_arrays(values, innermost))
         elif kind == "record":
-            fields.append(np.ascontiguousarray(np.array([tuple(v) for v in values], dtype=np.float64)))
+            rows = np.array([tuple(v) for v in values], dtype=np.float64)
+            fields.append(np.ascontiguousarray(rows.T if innermost else rows))
         else:
             is_int = all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in values)
             fields.append(np.array(values, dtype=np.int64 if is_int else np.float64))
@@ -214,28 +221,33 @@ def _materialized(state):
     return type(state)(*[np.zeros(v.shape) if is_placeholder(v) else v for v in state])
 
 
-def _stack_arrays(values):
-    """(M, ...) from M equal-shaped arrays; the histories the loop will fill, set up as zeros
-    or NaN, are made rather than copied. (A field whose every lane is a placeholder comes from
-    run_lanes's allocation; one where only some are, from a set-up that was redone, is made here.)"""
+def _stack_arrays(values, innermost=False):
+    """(M, ...) from M equal-shaped arrays, or (..., M) ``innermost``; the histories the loop will
+    fill, set up as zeros or NaN, are made rather than copied. (A field whose every lane is a
+    placeholder comes from run_lanes's allocation; one where only some are, from a set-up that
+    was redone, is made here.)"""
     first = values[0]
-    shape = (len(values), *first.shape)
+    shape = (*first.shape, len(values)) if innermost else (len(values), *first.shape)
     values = [np.zeros(v.shape) if is_placeholder(v) else v for v in values]
     if all(not v.any() for v in values):
         return np.zeros(shape, dtype=first.dtype)
     if first.dtype.kind == "f" and all(np.isnan(v).all() for v in values):
         return np.full(shape, np.nan)
-    return np.ascontiguousarray(np.stack(values))
+    return np.ascontiguousarray(np.stack(values, axis=-1 if innermost else 0))
 
 
 def _unstack(block, stacked, m, original):
-    """Lane m's State: views of the stacked arrays (histories included), numbers as set up."""
-    from .compose import lane_kinds
+    """Lane m's State: views of the stacked arrays (histories included; strided where the lanes
+    are innermost), numbers as set up."""
+    from .compose import lane_kinds, lanes_innermost
 
     kinds = lane_kinds(block)
+    innermost = lanes_innermost(block)
 
     def lane(n):
-        return getattr(stacked, n)[m] if kinds[n] == "array" else getattr(original, n)
+        if kinds[n] != "array":
+            return getattr(original, n)
+        return getattr(stacked, n)[..., m] if innermost else getattr(stacked, n)[m]
 
     return block.State(*[lane(n) for n in block.State._fields])
 
@@ -248,10 +260,10 @@ def _roles(comp, params):
     return roles
 
 
-LANES = 8
+LANES = LANE_BLOCK
 """Lanes per ensemble call: enough independent runs to fill the pipeline; more made every lane's
 histories separate memory streams, and the loop slower (measured: 8 lanes 1.4x one run's speed,
-64 lanes 0.5x)."""
+64 lanes 0.5x). A controller with ``step_lanes`` takes at most LANE_BLOCK."""
 
 
 NO_LANES = {}
@@ -289,7 +301,7 @@ def run_lanes(prepared):
     Returns one :class:`LoopResult` per run, in order, or the exception its set-up raised
     (:class:`BlockRunError`), so that one bad run does not stop the others.
     """
-    from .compose import lanes_possible
+    from .compose import lanes_innermost, lanes_possible
 
     out = [None] * len(prepared)
     setups = {}
@@ -306,7 +318,10 @@ def run_lanes(prepared):
                 continue
         key = (lane_key(pr.comp, states, len(pr.d)), pr.ctx.fs, pr.ctx.substeps) if lanes_possible(pr.comp) else i
         setups.setdefault(key, []).append((i, roles, states))
-    chunks = [g[j:j + LANES] for g in setups.values() for j in range(0, len(g), LANES)]
+    def width(group):
+        return min(LANES, LANE_BLOCK) if lanes_innermost(prepared[group[0][0]].comp.controller) else LANES
+
+    chunks = [g[j:j + width(g)] for g in setups.values() for j in range(0, len(g), width(g))]
     for group in chunks:
         if len(group) == 1:
             i, roles, states = group[0]
@@ -316,12 +331,21 @@ def run_lanes(prepared):
         blocks = [block for _, block, _ in group[0][1]]
         M, N = len(group), len(prepared[group[0][0]].d)
         lane_states = [[states[j] for _, _, states in group] for j in range(len(blocks))]
-        fresh = [(j, name, (M, *getattr(sts[0], name).shape), any(needs_zeros(getattr(st, name)) for st in sts))
+        innermost = lanes_innermost(comp.controller)
+
+        def lanes_of(block, shape):
+            return (*shape, LANE_BLOCK) if lanes_innermost(block) else (M, *shape)
+
+        fresh = [(j, name, lanes_of(blocks[j], getattr(sts[0], name).shape),
+                  any(needs_zeros(getattr(st, name)) for st in sts))
                  for j, sts in enumerate(lane_states)
                  for name in blocks[j].State._fields if all(is_placeholder(getattr(st, name)) for st in sts)]
-        # d^m, the force and the command: written at every tick a lane runs, read up to k_stop only
-        dm, force, dc, *zeros = _arena([(M, N)] * 3 + [shape for _, _, shape, _ in fresh],
-                                       [False] * 3 + [zero for _, _, _, zero in fresh])
+        # d^m, the force and the command: written at every tick a lane runs, read up to k_stop
+        # only; the controller's d, tick-major, when it steps its lanes at once (zeros: the lanes
+        # not alive read it)
+        d_shape = (N if innermost else 1, LANE_BLOCK)
+        dm, force, dc, d_t, *zeros = _arena([(M, N)] * 3 + [d_shape] + [shape for _, _, shape, _ in fresh],
+                                            [False] * 3 + [True] + [zero for _, _, _, zero in fresh])
         ready = {}
         for (j, name, _, _), z in zip(fresh, zeros):
             ready.setdefault(j, {})[name] = z
@@ -335,8 +359,9 @@ def run_lanes(prepared):
             if comp.key() in NO_LANES:
                 raise _LanesOff
             loop = composed_loop(comp, lanes=True)
-            loop(N, M, d, dm, force, dc, strokes, errors, status, k_stop, culprit, np.zeros(M, np.bool_),
-                 np.zeros(M), np.zeros(M), *stacked)
+            width = max(M, LANE_BLOCK)  # the lanes a controller's step_lanes sees
+            loop(N, M, d, dm, force, dc, strokes, errors, status, k_stop, culprit, np.zeros(width, np.bool_),
+                 np.zeros(width), np.zeros(width), d_t, np.zeros(LANE_BLOCK), np.zeros(LANE_BLOCK), *stacked)
         except Exception as exc:  # noqa: BLE001 - a block raised: run each alone, so that the row names the run
             _lanes_failed(comp, exc)
             for i, roles, states in group:

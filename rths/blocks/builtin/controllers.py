@@ -11,6 +11,7 @@ import numpy as np
 
 from ...controllers import (REGRESSOR_AHEAD, REGRESSOR_CAUSAL, AemAcController, ImController, KfAdcController,
                             NoneController, PeController, ProposedController, build_controller, n_params)
+from ..kernels.aem_lanes import WORK_ROWS, aem_tick_lanes
 from ..kernels.controllers import _fill_regressor, ss_advance, ss_output
 from ..kernels.inverse_model import im_apply
 from ..kernels.kalman import kf_update
@@ -122,6 +123,7 @@ class AemState(NamedTuple):
     da: np.ndarray  # (N,) adaptive term
     dfb: np.ndarray  # (N,) feedback term
     xhat_hist: np.ndarray  # (N, q)
+    work: np.ndarray  # (WORK_ROWS,) an ensemble's per-lane temporaries (aem_tick_lanes)
 
 
 def _aem_setup(params, ctx):
@@ -129,7 +131,7 @@ def _aem_setup(params, ctx):
     return AemState(a.im_w, int(c.L), int(c.q), float(c.R), int(c.regressor),
                     1 if isinstance(params, ProposedController) else 0, float(c.kp), float(c.ki),
                     float(c.integral_step), a.An, a.Bn, a.Cn, a.z, a.z_next, a.xhat, a.P, a.h, a.Ph, a.S, a.dc,
-                    a.dff, a.r, a.da, a.dfb, a.xhat_hist)
+                    a.dff, a.r, a.da, a.dfb, a.xhat_hist, np.zeros(WORK_ROWS))
 
 
 def _aem_step(s, k, d, dm, f):
@@ -166,6 +168,13 @@ def _aem_step(s, k, d, dm, f):
     return dc
 
 
+def _aem_step_lanes(s, k, d, dm, f, alive, dc):
+    # an ensemble's block of lanes, every field lane-innermost (the protocol's step_lanes)
+    aem_tick_lanes(k, d, dm, alive, dc, s.im_w, s.L, s.R, s.regressor, s.pi, s.kp, s.ki, s.integral_step, s.An,
+                   s.Bn, s.Cn, s.z, s.z_next, s.xhat, s.P, s.h, s.Ph, s.S, s.dc, s.dff, s.r, s.da, s.dfb,
+                   s.xhat_hist, s.work)
+
+
 class AemAcBlock(ControllerBlock):
     """``aem_ac``: IM + the additive-error-model term, its FIR by a Kalman filter (model-spec 3.3)."""
 
@@ -175,6 +184,7 @@ class AemAcBlock(ControllerBlock):
     histories = CONTROLLER_HISTORIES
     setup = staticmethod(_aem_setup)
     step = staticmethod(_aem_step)
+    step_lanes = staticmethod(_aem_step_lanes)
 
 
 class ProposedBlock(ControllerBlock):
@@ -186,6 +196,7 @@ class ProposedBlock(ControllerBlock):
     histories = CONTROLLER_HISTORIES
     setup = staticmethod(_aem_setup)
     step = staticmethod(_aem_step)
+    step_lanes = staticmethod(_aem_step_lanes)
 
 
 class KfAdcState(NamedTuple):

@@ -21,6 +21,10 @@ import hashlib
 import os
 from pathlib import Path
 
+LANE_BLOCK = 8
+"""Lanes an ensemble's vectorised kernels hold at once (two 4-wide AVX2 vectors, one 8-wide):
+the plants' blocks of lanes (:mod:`.lanes`) and a controller's ``step_lanes``."""
+
 _HERE = Path(__file__).resolve().parent
 _BLOCKS = _HERE.parent
 _SOURCES = sorted(p for p in _BLOCKS.rglob("*.py") if "__pycache__" not in p.parts)

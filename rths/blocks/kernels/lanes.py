@@ -7,10 +7,7 @@ and a branch-free body is one LLVM vectorises; rows in separate arrays, or a str
 at run time, need more run-time alias checks than LLVM makes.
 """
 
-from . import njit
-
-LANE_BLOCK = 8
-"""Lanes a block holds (two 4-wide AVX2 vectors, one 8-wide)."""
+from . import LANE_BLOCK, njit
 
 
 def lane_work(n_state: int, n_consts: int) -> int:
