@@ -170,7 +170,7 @@ def test_a_lane_loop_that_does_not_compile_is_tried_once_and_said(monkeypatch):
 
     calls, compiled = [], run.composed_loop
 
-    def broken(comp, lanes=False):  # the lane loop alone does not compile
+    def broken(comp, lanes=False, variant=None):  # the lane loop alone does not compile
         if not lanes:
             return compiled(comp)
         calls.append(comp)
@@ -291,21 +291,38 @@ def test_an_arena_is_reused_only_when_nothing_refers_to_it(monkeypatch):
     assert len(run._POOL) <= 2  # the pool does not grow beyond its bytes
 
 
-def test_the_additive_error_lanes_step_equals_each_runs_own_step_in_a_mixed_block():
+def test_the_additive_error_lanes_step_equals_each_runs_own_step_in_a_mixed_block(monkeypatch):
     """aem_ac and proposed step their lanes at once, lane-innermost (kernels.aem_lanes): a block
     of fewer lanes than LANE_BLOCK that mixes the regressor modes, the tap spacings L and the
-    initial covariance, with a lane that diverges, gives every run its single run's numbers."""
+    initial covariance, with a lane that diverges, gives every run its single run's numbers;
+    so does a block whose lanes share L and the mode, which takes the step generated for its
+    sizes (aem_lanes.step_source)."""
+    import rths.blocks.run as run
+    from rths.blocks.builtin.controllers import AemState
     from rths.blocks.kernels import LANE_BLOCK, aem_lanes
     from rths.controllers import REGRESSOR_AHEAD, REGRESSOR_CAUSAL
 
     assert (aem_lanes.CAUSAL, aem_lanes.AHEAD) == (REGRESSOR_CAUSAL, REGRESSOR_AHEAD)
+    assert aem_lanes.FIELDS == AemState._fields
+    variants, composed = [], run.composed_loop
+
+    def spy(comp, lanes=False, variant=None):
+        if lanes:
+            variants.append(variant)
+        return composed(comp, lanes, variant)
+
+    monkeypatch.setattr(run, "composed_loop", spy)
     specs = [AemAcController(type="aem_ac"), AemAcController(type="aem_ac", regressor="causal"),
              AemAcController(type="aem_ac", spacing=3), AemAcController(type="aem_ac", regressor="causal", spacing=2,
                                                                          P0=10.0)]
     plants = [PlantParams(actuator={"m": m}) for m in (80.0, 70.0, 90.0, 85.0)]
     proposed = [ProposedController(type="proposed", spacing=2), ProposedController(type="proposed", regressor="causal"),
                 ProposedController(type="proposed", integral="raw", ki=3.0)]  # the last one diverges
-    for group, ps in ((specs, plants), (proposed, plants[:3])):
+    shared = [ProposedController(type="proposed", kp=1.5), ProposedController(type="proposed", P0=10.0),
+              ProposedController(type="proposed", integral="raw", ki=3.0)]  # L and the mode shared
+    causal = [AemAcController(type="aem_ac", regressor="causal", spacing=2, q=q0) for q0 in (3, 3)]
+    for group, ps, n_diverged in ((specs, plants, 0), (proposed, plants[:3], 1), (shared, plants[:3], 1),
+                                  (causal, plants[:2], 0)):
         assert len(group) < LANE_BLOCK
         prepared = _prepared(group, ps, seconds=1.5)
         diverged = 0
@@ -315,4 +332,10 @@ def test_the_additive_error_lanes_step_equals_each_runs_own_step_in_a_mixed_bloc
             assert (lane.status, lane.n_ticks) == (alone.status, alone.n_ticks)
             for field in ("dc", "dm", "force", "dff", "da", "dfb", "xhat"):
                 np.testing.assert_array_equal(getattr(lane, field), getattr(alone, field), err_msg=field)
-        assert diverged == (1 if group is proposed else 0)
+            # and the state each run ends with (a lane that stopped keeps its own), scratch aside
+            single = run_lanes([pr])[0].states[1]
+            for field in ("z", "xhat", "P", "S"):
+                np.testing.assert_array_equal(getattr(loop.states[1], field), getattr(single, field), err_msg=field)
+        assert diverged == n_diverged
+    generated = [v and v[0] for v in variants]
+    assert generated == [None, None, "rths_aem_lanes_q4_n2_t3_ahead", "rths_aem_lanes_q3_n2_t3_causal"]

@@ -44,7 +44,12 @@ A block is a class with
   (``v[..., m]``: numbers (B,), arrays (*shape, B); lanes past the chunk's runs repeat lane 0 and
   are never alive); ``d`` is (N, B) tick-major, ``dm`` and ``f`` (B,), ``alive`` (B,) bool; it
   writes each lane's command into ``dc`` (B,), and stores nothing for a lane that is not alive
-  (work arrays aside). Either must give each lane the bits of its ``step``.
+  (work arrays aside). Either must give each lane the bits of its ``step``. Such a controller
+  may also define ``lanes_variant(s) -> (module name, path) | None``: a module generated for
+  the sizes of the stacked state ``s``, with ``start(*fields)``, ``step(k, d, dm, f, alive, dc,
+  *fields)`` and ``finish(*fields)`` (the State's fields in order), which the lane loop calls
+  before its first tick, at each tick instead of ``step_lanes``, and after its last
+  (``aem_ac`` and ``proposed``: :func:`rths.blocks.kernels.aem_lanes.step_source`).
 
 The per-tick functions are not called: :mod:`rths.blocks.compose` writes their bodies into
 one loop per composition of blocks (see :mod:`rths.blocks.inline` for why and for the rules a

@@ -358,7 +358,9 @@ def run_lanes(prepared):
         try:
             if comp.key() in NO_LANES:
                 raise _LanesOff
-            loop = composed_loop(comp, lanes=True)
+            variant = getattr(comp.controller, "lanes_variant", None)
+            variant = variant(stacked[1]) if variant is not None else None  # stacked: in Composition.roles order
+            loop = composed_loop(comp, lanes=True, variant=variant)
             width = max(M, LANE_BLOCK)  # the lanes a controller's step_lanes sees
             loop(N, M, d, dm, force, dc, strokes, errors, status, k_stop, culprit, np.zeros(width, np.bool_),
                  np.zeros(width), np.zeros(width), d_t, np.zeros(LANE_BLOCK), np.zeros(LANE_BLOCK), *stacked)

@@ -11,7 +11,7 @@ import numpy as np
 
 from ...controllers import (REGRESSOR_AHEAD, REGRESSOR_CAUSAL, AemAcController, ImController, KfAdcController,
                             NoneController, PeController, ProposedController, build_controller, n_params)
-from ..kernels.aem_lanes import WORK_ROWS, aem_tick_lanes
+from ..kernels.aem_lanes import WORK_ROWS, aem_tick_lanes, generated_step, work_layout
 from ..kernels.controllers import _fill_regressor, ss_advance, ss_output
 from ..kernels.inverse_model import im_apply
 from ..kernels.kalman import kf_update
@@ -123,7 +123,7 @@ class AemState(NamedTuple):
     da: np.ndarray  # (N,) adaptive term
     dfb: np.ndarray  # (N,) feedback term
     xhat_hist: np.ndarray  # (N, q)
-    work: np.ndarray  # (WORK_ROWS,) an ensemble's per-lane temporaries (aem_tick_lanes)
+    work: np.ndarray  # an ensemble's per-lane work (aem_tick_lanes, and the generated step's W)
 
 
 def _aem_setup(params, ctx):
@@ -131,7 +131,12 @@ def _aem_setup(params, ctx):
     return AemState(a.im_w, int(c.L), int(c.q), float(c.R), int(c.regressor),
                     1 if isinstance(params, ProposedController) else 0, float(c.kp), float(c.ki),
                     float(c.integral_step), a.An, a.Bn, a.Cn, a.z, a.z_next, a.xhat, a.P, a.h, a.Ph, a.S, a.dc,
-                    a.dff, a.r, a.da, a.dfb, a.xhat_hist, np.zeros(WORK_ROWS))
+                    a.dff, a.r, a.da, a.dfb, a.xhat_hist, np.zeros(_work_rows(len(a.xhat), len(a.z), len(a.im_w))))
+
+
+def _work_rows(q, n, taps):
+    # either kernel's: one size for both regressor modes, so that they share a lane call
+    return max(WORK_ROWS, work_layout(q, n, taps, causal=True)[1])
 
 
 def _aem_step(s, k, d, dm, f):
@@ -175,6 +180,14 @@ def _aem_step_lanes(s, k, d, dm, f, alive, dc):
                    s.xhat_hist, s.work)
 
 
+def _aem_lanes_variant(s):
+    # the step generated for this block's sizes (vectorised across the lanes), where its lanes
+    # share the tap spacing and the regressor mode; else None: step_lanes
+    if (s.L != s.L[0]).any() or (s.regressor != s.regressor[0]).any():
+        return None
+    return generated_step(s.xhat.shape[0], s.z.shape[0], s.im_w.shape[0], int(s.regressor[0]) == REGRESSOR_CAUSAL)
+
+
 class AemAcBlock(ControllerBlock):
     """``aem_ac``: IM + the additive-error-model term, its FIR by a Kalman filter (model-spec 3.3)."""
 
@@ -185,6 +198,7 @@ class AemAcBlock(ControllerBlock):
     setup = staticmethod(_aem_setup)
     step = staticmethod(_aem_step)
     step_lanes = staticmethod(_aem_step_lanes)
+    lanes_variant = staticmethod(_aem_lanes_variant)
 
 
 class ProposedBlock(ControllerBlock):
@@ -197,6 +211,7 @@ class ProposedBlock(ControllerBlock):
     setup = staticmethod(_aem_setup)
     step = staticmethod(_aem_step)
     step_lanes = staticmethod(_aem_step_lanes)
+    lanes_variant = staticmethod(_aem_lanes_variant)
 
 
 class KfAdcState(NamedTuple):
