@@ -25,7 +25,6 @@ import functools
 import hashlib
 import importlib.util
 import inspect
-import os
 import sys
 from pathlib import Path
 
@@ -322,14 +321,6 @@ def _lane_loop(comp, aliases, records, variant=None):
             *["    " + line for line in body]]
 
 
-def _generated_dir() -> Path:
-    from .kernels import CACHE_DIR
-
-    d = Path(CACHE_DIR) / "composed"
-    d.mkdir(parents=True, exist_ok=True)
-    return d
-
-
 def composed_loop(comp: Composition, lanes: bool = False, variant=None):
     """The compiled loop of ``comp``: ``loop(N, d, dm, force, dc_out, stroke_limit, error_limit,
     *states) -> (status, k_stop, culprit)``; states in :meth:`Composition.roles` order. With
@@ -351,12 +342,10 @@ def _composed_module(comp: Composition, variant=None):
     if digest in _LOADED:
         _BY_BLOCKS[key] = _LOADED[digest]
         return _LOADED[digest]
+    from .kernels import write_generated
+
     name = f"rths_loop_{digest}"
-    path = _generated_dir() / f"{name}.py"
-    if not path.is_file() or path.read_text() != src:
-        tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(src)
-        os.replace(tmp, path)  # atomic: processes that compose the same loop write the same bytes
+    path = write_generated(name, src)
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module

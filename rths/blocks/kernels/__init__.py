@@ -34,6 +34,19 @@ _base = os.environ.get("RTHS_NUMBA_CACHE_DIR") or os.environ.get("NUMBA_CACHE_DI
 CACHE_DIR = os.path.join(_base, f"rths-{SOURCE_DIGEST}")
 
 
+def write_generated(name: str, src: str) -> Path:
+    """The path of generated source ``src`` (a composed loop, a step generated for a chunk's
+    sizes) as ``composed/NAME.py`` in the cache folder, written when it is not there already."""
+    folder = Path(CACHE_DIR) / "composed"
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{name}.py"
+    if not path.is_file() or path.read_text() != src:
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(src)
+        os.replace(tmp, path)  # atomic: processes that generate the same module write the same bytes
+    return path
+
+
 def interpreted() -> bool:
     """Whether this process runs the kernels as plain Python: ``RTHS_JIT=0`` when the kernel
     modules are imported (a process does not switch afterwards)."""

@@ -340,18 +340,7 @@ def step_source(q: int, n: int, taps: int, causal: bool) -> str:
 def generated_step(q: int, n: int, taps: int, causal: bool):
     """(module name, path) of :func:`step_source`'s module for these sizes, written once into
     the kernel cache folder (whose name holds a digest of this file: never stale)."""
-    from pathlib import Path
-    import os
-
-    from . import CACHE_DIR
+    from . import write_generated
 
     name = f"rths_aem_lanes_q{q}_n{n}_t{taps}_{'causal' if causal else 'ahead'}"
-    folder = Path(CACHE_DIR) / "composed"
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"{name}.py"
-    src = step_source(q, n, taps, causal)
-    if not path.is_file() or path.read_text() != src:
-        tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(src)
-        os.replace(tmp, path)  # atomic: processes that write it write the same bytes
-    return name, str(path)
+    return name, str(write_generated(name, step_source(q, n, taps, causal)))
