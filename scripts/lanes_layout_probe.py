@@ -1,15 +1,18 @@
-"""Probe of a data layout for the ensembles (issue "Ensembles", the open 2x target): the
-additive-error controller's step (inverse model, nominal simulator, Kalman update, adaptive
-term, PI) for 8 lanes, written two ways over the same inputs:
+"""Probe of data layouts for the ensembles: the additive-error controller's step (inverse model,
+nominal simulator, Kalman update, adaptive term, PI) for 8 lanes, written three ways over the same
+inputs:
 
-* ``per_lane``: in the form of the composed lane loop today (the loops of the built-in
-  ``_aem_step``, lane after lane, every array lane-first ``x[m, ...]``, rths's own
-  ``kf_update``);
+* ``per_lane``: lane after lane, every array lane-first ``x[m, ...]``, rths's own ``kf_update``
+  (the form of the lane loop before the controllers stepped their lanes at once);
 * ``lane_innermost``: every array lane-innermost (``x[..., m]``, 8 lanes a row) and the
-  histories tick-major, so that each operation runs over 8 lanes at once.
+  histories tick-major, each operation over the 8 lanes (the form of
+  ``rths.blocks.kernels.aem_lanes.aem_tick_lanes``);
+* ``straight_line_source``: the whole step as straight-line code in one loop over the 8 lanes
+  on one flat array, generated for the sizes (the form of ``aem_lanes.step_source``, which the
+  ensembles run where a chunk's lanes share the tap spacing and the regressor mode).
 
-Both must give the same bits (checked); the script prints ns per lane and tick of each. It is
-a measurement for the next step of the ensembles, not code rths runs: no plant, a synthetic d^m.
+All three must give the same bits (checked); the script prints ns per lane and tick of each.
+It measures layouts, not rths's kernels themselves: no plant, a synthetic d^m.
 
     python scripts/lanes_layout_probe.py [--repeats 5]
 """
