@@ -339,3 +339,45 @@ def test_the_additive_error_lanes_step_equals_each_runs_own_step_in_a_mixed_bloc
         assert diverged == n_diverged
     generated = [v and v[0] for v in variants]
     assert generated == [None, None, "rths_aem_lanes_q4_n2_t3_ahead", "rths_aem_lanes_q3_n2_t3_causal"]
+
+
+def test_the_generated_lanes_step_holds_the_bits_at_the_edges_of_its_sizes():
+    """The step generated per (q, nominal order, taps, mode): the smallest and the largest
+    parameter count, the first- and the fourth-order nominal models, both regressor modes, a
+    diverging lane among them; every history and the final state equal each run's single run.
+    (All 12 combinations of q 2/5, Table 4 models 1/3/4 and both modes passed once by hand.)"""
+    from rths.blocks.builtin.controllers import ProposedBlock
+
+    # (q, Table 4 model, mode): the generated module, and whether the raw-integral lane diverges in 1 s
+    cases = {(2, 1, "causal"): ("rths_aem_lanes_q2_n1_t2_causal", True),
+             (5, 4, "ahead"): ("rths_aem_lanes_q5_n4_t5_ahead", False)}
+    for (q, model, mode), (name, diverges) in cases.items():
+        specs = [ProposedController(type="proposed", q=q, regressor=mode, nominal={"paper_table4": model}, kp=1.0 + i)
+                 for i in range(2)]
+        specs.append(ProposedController(type="proposed", q=q, regressor=mode, nominal={"paper_table4": model},
+                                        integral="raw", ki=3.0))
+        prepared = _prepared(specs, [PlantParams(actuator={"m": m}) for m in (80.0, 75.0, 85.0)], seconds=1.0)
+        loops = run_lanes(prepared)
+        assert ProposedBlock.lanes_variant(_stacked_controller(prepared))[0] == name
+        for pr, loop in zip(prepared, loops):
+            lane, alone = pr.finish(loop), pr.run()
+            assert (lane.status, lane.n_ticks) == (alone.status, alone.n_ticks)
+            for field in ("dc", "dm", "force", "dff", "da", "dfb", "xhat"):
+                np.testing.assert_array_equal(getattr(lane, field), getattr(alone, field), err_msg=field)
+            single = run_lanes([pr])[0].states[1]
+            for field in ("z", "xhat", "P", "S"):
+                np.testing.assert_array_equal(getattr(loop.states[1], field), getattr(single, field), err_msg=field)
+        assert (prepared[-1].finish(loops[-1]).status == "diverged") == diverges
+
+
+def _stacked_controller(prepared):
+    """The controller state of ``prepared`` stacked as an ensemble stacks it."""
+    from dataclasses import replace
+
+    from rths.blocks.run import _roles, _setup, _stack
+
+    states = []
+    for pr in prepared:
+        role, block, params = _roles(pr.comp, pr.params)[1]
+        states.append(_setup(role, block, params, replace(pr.ctx, lanes=False)))
+    return _stack(block, states)
