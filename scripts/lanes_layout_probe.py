@@ -6,10 +6,10 @@ inputs:
   (the form of the lane loop before the controllers stepped their lanes at once);
 * ``lane_innermost``: every array lane-innermost (``x[..., m]``, 8 lanes a row) and the
   histories tick-major, each operation over the 8 lanes (the form of
-  ``rths.blocks.kernels.aem_lanes.aem_tick_lanes``);
-* ``straight_line_source``: the whole step as straight-line code in one loop over the 8 lanes
-  on one flat array, generated for the sizes (the form of ``aem_lanes.step_source``, which the
-  ensembles run where a chunk's lanes share the tap spacing and the regressor mode).
+  ``rths.blocks.kernels.aem_lanes.aem_tick_lanes``, which the ensembles run otherwise);
+* rths's own step generated for the sizes (``aem_lanes.step_source``): the whole step as
+  straight-line code in one loop over the 8 lanes on one flat array, which the ensembles run
+  where a chunk's lanes share the tap spacing and the regressor mode.
 
 All three must give the same bits (checked); the script prints ns per lane and tick of each.
 It measures layouts, not rths's kernels themselves: no plant, a synthetic d^m.
@@ -136,119 +136,30 @@ def lane_innermost(N, d, dmeas, w, An, Bn, Cn, z, zn, xhat, P, h, Ph, S, R, kp, 
             for m in range(8):
                 xh[k, j, m] = xhat[j, m]
 
-def straight_line_source(q, n, nw):
-    """The source of ``block_step(k, W, H)``: the same step, for sizes known when it is written,
-    as ONE loop over the 8 lanes whose body is the lane's whole step as straight-line code
-    (every loop over taps, q and n unrolled into it) on ONE flat array ``W`` (row r of lane j at
-    ``W[r * 8 + j]``: the constants, the state, a window of the past rows the step reads, its
-    outputs). LLVM's loop vectoriser then takes the lane loop whole (no alias checks: one array;
-    numba runs no SLP vectoriser, so 8-long loops of one operation each are unrolled to scalars).
-    The past rows are copied into the window before the lane loop and the outputs into row k of
-    the histories ``H`` (N, 5 + q columns x 8 lanes) after it: stores to a second array inside the
-    lane loop keep it scalar (measured). Returns (source, the W rows {name: first row})."""
-    rows, at = {}, 0
-    sizes = [("w", nw), ("An", n * n), ("Bn", n), ("Cn", n), ("z", n), ("xhat", q), ("P", q * q), ("S", 1), ("R", 1),
-             ("kp", 1), ("ki", 1), ("dm", 1), ("d", 1)] + [(f"d{i}", 1) for i in range(1, nw)] + \
-            [(f"dff{i}", 1) for i in range(1, nw)] + [(f"dc{i}", 1) for i in range(1, q)] + \
-            [(f"r{i}", 1) for i in range(1, q)] + [(f"out_{c}", 1) for c in ("dc", "dff", "r", "da", "dfb")] + \
-            [(f"out_x{i}", 1) for i in range(q)]
-    for name, size in sizes:
-        rows[name], at = at, at + size
-    col = {"dc": 0, "dff": 1, "r": 2, "da": 3, "dfb": 4}  # then xhat_0 .. xhat_q-1
-    src = ["def block_step(k, W, H, D):", "    Hk = H[k]"]
-    win = [(f"d{i}", i, 0) for i in range(1, nw)] + [(f"dff{i}", i, 1) for i in range(1, nw)] + \
-          [(f"dc{i}", i, 2) for i in range(1, q)] + [(f"r{i}", i, 3) for i in range(1, q)]
-    for name, back, which in win:  # which: 0 d, 1 dff, 2 dc, 3 r
-        src += [f"    ok_{name} = k - {back} >= 0", f"    src = {'D' if which == 0 else 'H'}[max(k - {back}, 0)]",
-                "    for j in range(8):",
-                f"        W[{rows[name] * 8} + j] = src[{0 if which == 0 else (col['dff'], col['dc'], col['r'])[which - 1] * 8} + j]"]
-    src += ["    return Hk"]  # replaced below: the lane loop and the copy-out follow the window
+def _generated(q, n, nw):
+    """rths's own step generated for these sizes (``aem_lanes.step_source``, regressor ahead) and
+    a driver that runs it over every tick: ``drive(N, d, dmeas, dm_tick, alive, dc_out, *fields)``."""
+    from rths.blocks.kernels.aem_lanes import generated_step
+    from rths.blocks.loader import load_block_module
 
-    def w(name, i=0):
-        return f"W[{(rows[name] + i) * 8} + j]"
-
-    body = []
-    b = body.append
-
-    def taps(acc, first, past):  # acc = sum_i w_i seq_k-i over the taps that exist
-        b(f"{acc} = 0.0")
-        b(f"{acc} = {acc} + {w('w')} * {first}")
-        for i in range(1, nw):
-            b(f"t = {acc} + {w('w', i)} * {w(past + str(i))}")
-            b(f"{acc} = t if ok_{past}{i} else {acc}")
-
-    taps("ff", w("d"), "d")
-    b("y = 0.0")
-    for i in range(n):
-        b(f"z{i} = {w('z', i)}")
-        b(f"y += {w('Cn', i)} * z{i}")
-    b(f"de = {w('dm')} - y")
-    taps("rr", "ff", "dff")
-    b("rk = -rr")
-    b("ad = 0.0")
-    for i in range(q):
-        b(f"x{i} = {w('xhat', i)}")
-    b("ad += x0 * rk")
-    for i in range(1, q):
-        b(f"t = ad + x{i} * {w('r' + str(i))}")
-        b(f"ad = t if ok_r{i} else ad")
-    b(f"xi = {w('d')} - {w('dm')}")
-    b(f"sn = {w('S')} + xi * (1.0 / 1024.0)")
-    b(f"{w('S')} = sn")
-    b(f"fb = {w('kp')} * xi + {w('ki')} * sn")
-    b("c = ff + ad + fb")
-    for i in range(n):
-        b(f"zn{i} = {w('Bn', i)} * c")
-        for m in range(n):
-            b(f"zn{i} += {w('An', i * n + m)} * z{m}")
-    for i in range(n):
-        b(f"{w('z', i)} = zn{i}")
-    b("h0 = c")
-    for i in range(1, q):
-        b(f"h{i} = {w('dc' + str(i))} if ok_dc{i} else 0.0")
-    b(f"s = {w('R')}")
-    b("inn = de")
-    for i in range(q):
-        b("acc = 0.0")
-        for m in range(q):
-            b(f"acc += {w('P', i * q + m)} * h{m}")
-        b(f"ph{i} = acc")
-        b(f"s += h{i} * acc")
-        b(f"inn -= h{i} * x{i}")
-    b("g = inn / s")
-    b("inv_s = 1.0 / s")
-    for i in range(q):
-        b(f"x{i} += ph{i} * g")
-        b(f"{w('xhat', i)} = x{i}")
-        b(f"{w('out_x' + str(i))} = x{i}")
-    for i in range(q):
-        b(f"ki_ = ph{i} * inv_s")
-        for m in range(q):
-            b(f"{w('P', i * q + m)} = {w('P', i * q + m)} - ki_ * ph{m}")
-    for name, value in (("dc", "c"), ("dff", "ff"), ("r", "rk"), ("da", "ad"), ("dfb", "fb")):
-        b(f"{w('out_' + name)} = {value}")
-    src = src[:-1] + ["    for j in range(8):", *["        " + line for line in body]]
-    src += [f"    for j in range({(5 + q) * 8}):", f"        Hk[j] = W[{rows['out_dc'] * 8} + j]"]
-    return "\n".join(src) + "\n", rows
-
-
-def _straight_line(q, n, nw):
-    """The compiled ``block_step`` and a driver that runs it over every tick."""
-    src, rows = straight_line_source(q, n, nw)
-    namespace = {}
-    exec(compile(src, "<straight line>", "exec"), namespace)
-    step = njit(_nrt=False, error_model="numpy")(namespace["block_step"])
-    rows_dm, rows_d = rows["dm"] * 8, rows["d"] * 8  # frozen into drive when it compiles
+    name, path = generated_step(q, n, nw, False)
+    mod = load_block_module(path, name)
+    start, step, finish = mod.start, mod.step, mod.finish
 
     @njit(cache=False, _nrt=False)
-    def drive(N, D, dmeas, W, H):
+    def drive(N, d, dmeas, dm_tick, alive, dc_out, im_w, L, q_, R, regressor, pi, kp, ki, istep, An, Bn, Cn, z,
+              z_next, xhat, P, h, Ph, S, dc, dff, r, da, dfb, xhat_hist, work):
+        start(im_w, L, q_, R, regressor, pi, kp, ki, istep, An, Bn, Cn, z, z_next, xhat, P, h, Ph, S, dc, dff, r, da,
+              dfb, xhat_hist, work)
         for k in range(N):
             for j in range(8):
-                W[rows_dm + j] = dmeas[k, j]
-                W[rows_d + j] = D[k, j]
-            step(k, W, H, D)
+                dm_tick[j] = dmeas[k, j]
+            step(k, d, dm_tick, dm_tick, alive, dc_out, im_w, L, q_, R, regressor, pi, kp, ki, istep, An, Bn, Cn, z,
+                 z_next, xhat, P, h, Ph, S, dc, dff, r, da, dfb, xhat_hist, work)
+        finish(im_w, L, q_, R, regressor, pi, kp, ki, istep, An, Bn, Cn, z, z_next, xhat, P, h, Ph, S, dc, dff, r, da,
+               dfb, xhat_hist, work)
 
-    return drive, rows
+    return drive
 
 
 def main():
@@ -272,7 +183,9 @@ def main():
             elif k == "xh": out[k] = np.ascontiguousarray(np.transpose(v, (1, 2, 0)))
             else: out[k] = np.ascontiguousarray(np.moveaxis(v, 0, -1))
         return out
-    straight, rows = _straight_line(q, n, nw)
+    from rths.blocks.kernels.aem_lanes import work_layout
+
+    generated = _generated(q, n, nw)
     for rep in range(args.repeats):
         A = fresh_aos(); t0 = time.perf_counter()
         per_lane(N, M, d, dmeas, w, An, Bn, Cn, A["z"], A["zn"], A["xhat"], A["P"], A["h"], A["Ph"], A["S"], A["R"], A["kp"], A["ki"], A["dc"], A["dff"], A["r"], A["da"], A["dfb"], A["xh"])
@@ -283,17 +196,17 @@ def main():
         lane_innermost(N, dT, dmT, wT, AnT, BnT, CnT, B["z"], B["zn"], B["xhat"], B["P"], B["h"], B["Ph"], B["S"], B["R"], B["kp"], B["ki"], B["dc"], B["dff"], B["r"], B["da"], B["dfb"], B["xh"])
         tb = time.perf_counter() - t0
         same = np.array_equal(A["dc"], B["dc"].T) and np.array_equal(A["xh"], np.transpose(B["xh"], (2, 0, 1)))
-        W, H = np.zeros(8 * (max(rows.values()) + 1)), np.zeros((N, (5 + q) * 8))
-        for name, value in (("w", w), ("An", An.reshape(M, -1)), ("Bn", Bn), ("Cn", Cn), ("P", np.tile(np.eye(q).ravel(), (M, 1))),
-                            ("R", np.full((M, 1), 1e-4)), ("kp", np.full((M, 1), 2.0)), ("ki", np.full((M, 1), 1.0))):
-            W[rows[name] * 8:(rows[name] + value.shape[1]) * 8] = value.T.ravel()
+        C = to_soa(fresh_aos())  # the AemState fields, stacked lane-innermost as an ensemble stacks them
+        lanes = np.ones(M, np.int64)
+        fields = (wT, lanes, lanes * q, C["R"], lanes * 0, lanes, C["kp"], C["ki"], np.full(M, 1.0 / 1024.0), AnT, BnT, CnT,
+                  C["z"], C["zn"], C["xhat"], C["P"], C["h"], C["Ph"], C["S"].reshape(1, M), C["dc"], C["dff"], C["r"],
+                  C["da"], C["dfb"], C["xh"], np.zeros((work_layout(q, n, nw, True)[1], M)))
         t0 = time.perf_counter()
-        straight(N, dT, dmT, W, H)
+        generated(N, dT, dmT, np.zeros(M), np.ones(M, np.bool_), np.zeros(M), *fields)
         tc = time.perf_counter() - t0
-        same_c = np.array_equal(A["dc"], H[:, :8].T) and all(
-            np.array_equal(A["xh"][:, :, i], H[:, (5 + i) * 8:(6 + i) * 8].T) for i in range(q))
+        same_c = np.array_equal(A["dc"], C["dc"].T) and np.array_equal(A["xh"], np.transpose(C["xh"], (2, 0, 1)))
         print(f"per lane {1e9 * ta / (N * M):6.1f} ns a lane and tick, lane-innermost {1e9 * tb / (N * M):6.1f} "
-              f"(ratio {ta / tb:.2f}, the same bits: {same}), straight-line one array {1e9 * tc / (N * M):6.1f} "
+              f"(ratio {ta / tb:.2f}, the same bits: {same}), rths's generated step {1e9 * tc / (N * M):6.1f} "
               f"(ratio {ta / tc:.2f}, the same bits: {same_c})")
 
 

@@ -325,18 +325,8 @@ def test_the_additive_error_lanes_step_equals_each_runs_own_step_in_a_mixed_bloc
                                   (causal, plants[:2], 0)):
         assert len(group) < LANE_BLOCK
         prepared = _prepared(group, ps, seconds=1.5)
-        diverged = 0
-        for pr, loop in zip(prepared, run_lanes(prepared)):
-            lane, alone = pr.finish(loop), pr.run()
-            diverged += alone.status != "ok"
-            assert (lane.status, lane.n_ticks) == (alone.status, alone.n_ticks)
-            for field in ("dc", "dm", "force", "dff", "da", "dfb", "xhat"):
-                np.testing.assert_array_equal(getattr(lane, field), getattr(alone, field), err_msg=field)
-            # and the state each run ends with (a lane that stopped keeps its own), scratch aside
-            single = run_lanes([pr])[0].states[1]
-            for field in ("z", "xhat", "P", "S"):
-                np.testing.assert_array_equal(getattr(loop.states[1], field), getattr(single, field), err_msg=field)
-        assert diverged == n_diverged
+        statuses = _each_lane_is_its_single_run(prepared, run_lanes(prepared))
+        assert statuses.count("diverged") == n_diverged
     generated = [v and v[0] for v in variants]
     assert generated == [None, None, "rths_aem_lanes_q4_n2_t3_ahead", "rths_aem_lanes_q3_n2_t3_causal"]
 
@@ -359,15 +349,24 @@ def test_the_generated_lanes_step_holds_the_bits_at_the_edges_of_its_sizes():
         prepared = _prepared(specs, [PlantParams(actuator={"m": m}) for m in (80.0, 75.0, 85.0)], seconds=1.0)
         loops = run_lanes(prepared)
         assert ProposedBlock.lanes_variant(_stacked_controller(prepared))[0] == name
-        for pr, loop in zip(prepared, loops):
-            lane, alone = pr.finish(loop), pr.run()
-            assert (lane.status, lane.n_ticks) == (alone.status, alone.n_ticks)
-            for field in ("dc", "dm", "force", "dff", "da", "dfb", "xhat"):
-                np.testing.assert_array_equal(getattr(lane, field), getattr(alone, field), err_msg=field)
-            single = run_lanes([pr])[0].states[1]
-            for field in ("z", "xhat", "P", "S"):
-                np.testing.assert_array_equal(getattr(loop.states[1], field), getattr(single, field), err_msg=field)
-        assert (prepared[-1].finish(loops[-1]).status == "diverged") == diverges
+        statuses = _each_lane_is_its_single_run(prepared, loops)
+        assert (statuses[-1] == "diverged") == diverges
+
+
+def _each_lane_is_its_single_run(prepared, loops):
+    """Every history of each lane, and the controller state it ends with (a lane that stopped
+    keeps its own; scratch arrays aside), equal its single run's; the runs' statuses."""
+    statuses = []
+    for pr, loop in zip(prepared, loops):
+        lane, alone = pr.finish(loop), pr.run()
+        assert (lane.status, lane.n_ticks) == (alone.status, alone.n_ticks)
+        for field in ("dc", "dm", "force", "dff", "da", "dfb", "xhat"):
+            np.testing.assert_array_equal(getattr(lane, field), getattr(alone, field), err_msg=field)
+        single = run_lanes([pr])[0].states[1]
+        for field in ("z", "xhat", "P", "S"):
+            np.testing.assert_array_equal(getattr(loop.states[1], field), getattr(single, field), err_msg=field)
+        statuses.append(alone.status)
+    return statuses
 
 
 def _stacked_controller(prepared):
