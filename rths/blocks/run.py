@@ -361,9 +361,9 @@ def run_lanes(prepared):
             variant = getattr(comp.controller, "lanes_variant", None)
             variant = variant(stacked[1]) if variant is not None else None  # stacked: in Composition.roles order
             loop = composed_loop(comp, lanes=True, variant=variant)
-            width = max(M, LANE_BLOCK)  # the lanes a controller's step_lanes sees
-            loop(N, M, d, dm, force, dc, strokes, errors, status, k_stop, culprit, np.zeros(width, np.bool_),
-                 np.zeros(width), np.zeros(width), d_t, np.zeros(LANE_BLOCK), np.zeros(LANE_BLOCK), *stacked)
+            seen = max(M, LANE_BLOCK)  # the lanes a controller's step_lanes sees
+            loop(N, M, d, dm, force, dc, strokes, errors, status, k_stop, culprit, np.zeros(seen, np.bool_),
+                 np.zeros(seen), np.zeros(seen), d_t, np.zeros(LANE_BLOCK), np.zeros(LANE_BLOCK), *stacked)
         except Exception as exc:  # noqa: BLE001 - a block raised: run each alone, so that the row names the run
             _lanes_failed(comp, exc)
             for i, roles, states in group:

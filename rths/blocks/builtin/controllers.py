@@ -5,6 +5,7 @@ arrays there (:func:`rths.controllers.build_controller`); their steps are the pe
 arithmetic of model-spec 3.3, inlined into the composed loop.
 """
 
+import functools
 from typing import NamedTuple
 
 import numpy as np
@@ -134,6 +135,7 @@ def _aem_setup(params, ctx):
                     a.dff, a.r, a.da, a.dfb, a.xhat_hist, np.zeros(_work_rows(len(a.xhat), len(a.z), len(a.im_w))))
 
 
+@functools.lru_cache(maxsize=None)  # every run's set-up asks: the sizes repeat
 def _work_rows(q, n, taps):
     # either kernel's: one size for both regressor modes, so that they share a lane call
     return max(WORK_ROWS, work_layout(q, n, taps, causal=True)[1])
