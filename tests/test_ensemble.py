@@ -74,6 +74,7 @@ def test_lanes_are_grouped_by_state_shape_and_each_run_equals_its_single_loop():
             [AemAcController(type="aem_ac", q=q) for q in (2, 3, 3)]  # two compositions, three shapes
     prepared = _prepared(specs, plants)
     together = run_lanes(prepared)
+    assert [loop.lanes for loop in together] == [4, 4, 4, 4, 1, 2, 2]  # the lane calls ran (no fallback)
     for pr, loop in zip(prepared, together):
         alone = pr.run()
         lane = pr.finish(loop)
@@ -157,6 +158,7 @@ def test_every_builtin_composition_compiles_its_lane_loop():
         for plant in plants:
             prepared = _prepared([spec] * 2, [plant] * 2, seconds=0.1)
             for pr, loop in zip(prepared, run_lanes(prepared)):
+                assert loop.lanes == 2, (spec.type, plant.model)  # not run alone after a failure
                 np.testing.assert_array_equal(pr.finish(loop).dm, pr.run().dm)
     assert not run.NO_LANES
 
@@ -328,24 +330,27 @@ def test_the_additive_error_lanes_step_equals_each_runs_own_step_in_a_mixed_bloc
         statuses = _each_lane_is_its_single_run(prepared, run_lanes(prepared))
         assert statuses.count("diverged") == n_diverged
     generated = [v and v[0] for v in variants]
-    assert generated == [None, None, "rths_aem_lanes_q4_n2_t3_ahead", "rths_aem_lanes_q3_n2_t3_causal"]
+    assert generated == [None, None, "rths_aem_lanes_q4_n2_t3_ahead_ring", "rths_aem_lanes_q3_n2_t3_causal"]
 
 
 def test_the_generated_lanes_step_holds_the_bits_at_the_edges_of_its_sizes():
-    """The step generated per (q, nominal order, taps, mode): the smallest and the largest
-    parameter count, the first- and the fourth-order nominal models, both regressor modes, a
-    diverging lane among them; every history and the final state equal each run's single run.
+    """The step generated per (q, nominal order, taps, mode, L = 1 or not): the smallest and the
+    largest parameter count, the first- and the fourth-order nominal models, both regressor
+    modes, with the past values kept in W (L = 1) and copied in (L > 1), a diverging lane among
+    them; every history and the final state equal each run's single run.
     (All 12 combinations of q 2/5, Table 4 models 1/3/4 and both modes passed once by hand.)"""
     from rths.blocks.builtin.controllers import ProposedBlock
 
-    # (q, Table 4 model, mode): the generated module, and whether the raw-integral lane diverges in 1 s
-    cases = {(2, 1, "causal"): ("rths_aem_lanes_q2_n1_t2_causal", True),
-             (5, 4, "ahead"): ("rths_aem_lanes_q5_n4_t5_ahead", False)}
-    for (q, model, mode), (name, diverges) in cases.items():
-        specs = [ProposedController(type="proposed", q=q, regressor=mode, nominal={"paper_table4": model}, kp=1.0 + i)
-                 for i in range(2)]
-        specs.append(ProposedController(type="proposed", q=q, regressor=mode, nominal={"paper_table4": model},
-                                        integral="raw", ki=3.0))
+    # (q, Table 4 model, mode, tap spacing L): the generated module (L = 1: the past values kept
+    # in W, "ring"), and whether the raw-integral lane diverges in 1 s
+    cases = {(2, 1, "causal", 1): ("rths_aem_lanes_q2_n1_t2_causal_ring", True),
+             (5, 4, "ahead", 1): ("rths_aem_lanes_q5_n4_t5_ahead_ring", False),
+             (2, 1, "ahead", 2): ("rths_aem_lanes_q2_n1_t2_ahead", True),
+             (5, 4, "causal", 3): ("rths_aem_lanes_q5_n4_t5_causal", True)}
+    for (q, model, mode, spacing), (name, diverges) in cases.items():
+        common = {"type": "proposed", "q": q, "regressor": mode, "nominal": {"paper_table4": model}, "spacing": spacing}
+        specs = [ProposedController(**common, kp=1.0 + i) for i in range(2)]
+        specs.append(ProposedController(**common, integral="raw", ki=3.0))
         prepared = _prepared(specs, [PlantParams(actuator={"m": m}) for m in (80.0, 75.0, 85.0)], seconds=1.0)
         loops = run_lanes(prepared)
         assert ProposedBlock.lanes_variant(_stacked_controller(prepared))[0] == name
@@ -358,6 +363,7 @@ def _each_lane_is_its_single_run(prepared, loops):
     keeps its own; scratch arrays aside), equal its single run's; the runs' statuses."""
     statuses = []
     for pr, loop in zip(prepared, loops):
+        assert loop.lanes == len(prepared)  # one lane call: not each run alone after a failure
         lane, alone = pr.finish(loop), pr.run()
         assert (lane.status, lane.n_ticks) == (alone.status, alone.n_ticks)
         for field in ("dc", "dm", "force", "dff", "da", "dfb", "xhat"):

@@ -298,6 +298,7 @@ def test_benchmark_compositions_in_lanes_equal_their_single_loops(rng):
                                           PartitionSpec(type="silva2020")))
         for pr, loop in zip(prepared, run_lanes(prepared)):
             alone, lane = pr.run(), pr.finish(loop)
+            assert loop.lanes == 3, ctrl.type  # one lane call, not each run alone
             assert alone.status == lane.status == "ok", ctrl.type
             for name in ("d", "dc", "dm", "force", "xhat", "ns_floors"):
                 np.testing.assert_array_equal(getattr(lane, name), getattr(alone, name), err_msg=f"{ctrl.type} {name}")
@@ -318,6 +319,7 @@ def test_the_vectorised_plant_lanes_equal_single_runs_with_saturation_and_mixed_
         prepared.append(prepare_tracking(d, FS, NoneController(type="none"), PlantParams(model="silva2020", silva2020=sil), 2))
     for pr, loop in zip(prepared, run_lanes(prepared)):
         alone, lane = pr.run(), pr.finish(loop)
+        assert loop.lanes > 1  # a lane call (8 lanes and 2), not each run alone
         assert alone.status == lane.status == "ok"
         assert np.max(np.abs(alone.force)) >= 8899.0  # saturated
         for name in ("dc", "dm", "force"):

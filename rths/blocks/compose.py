@@ -243,6 +243,42 @@ def _single_loop(comp, aliases):
             *["    " + line for line in body]]
 
 
+VARIANT_INPUTS = ("k", "d", "dm", "f", "alive", "dc")
+"""The first parameters of a controller variant's ``step`` (its ``step_lanes``'s inputs)."""
+
+
+def variant_arguments(variant, fields) -> dict:
+    """{function: the loop's names for its arguments} for ``start``, ``step`` and ``finish`` of a
+    controller's generated module (``lanes_variant``): each takes the state fields it names, and
+    ``FIELD_flat`` for a 1-D view of an array field (made once, before the first tick: indexed
+    with constant offsets, a flat array is what LLVM vectorises, and a reshape at every tick
+    costs a call); ``step`` takes :data:`VARIANT_INPUTS` first (named as it likes: a field may
+    be called ``dc`` too). Fewer arguments, a cheaper call:
+    each array is several machine words (measured: 32 -> 13 arrays, 1.11 -> 1.00 ms a run)."""
+    import ast
+
+    name, path = variant
+    tree = ast.parse(Path(path).read_text())
+    defs = {node.name: [a.arg for a in node.args.args] for node in tree.body if isinstance(node, ast.FunctionDef)}
+    out = {}
+    for fname in ("start", "step", "finish"):
+        if fname not in defs:
+            raise TypeError(f"controller variant {name} ({path}): defines no {fname}()")
+        params = defs[fname]
+        lead = len(VARIANT_INPUTS) if fname == "step" else 0
+        if len(params) < lead:
+            raise TypeError(f"controller variant {name}: step() takes {', '.join(VARIANT_INPUTS)} first")
+        names = []
+        for param in params[lead:]:
+            field = param[:-len("_flat")] if param.endswith("_flat") else param
+            if field not in fields:
+                raise TypeError(f"controller variant {name}: {fname}() parameter {param!r} names no state field "
+                                f"(has {', '.join(fields)})")
+            names.append(f"c_{param}")
+        out[fname] = names
+    return out
+
+
 def lanes_innermost(block) -> bool:
     """Whether an ensemble stacks ``block``'s state lane-innermost, :data:`LANE_BLOCK` lanes (a
     controller with ``step_lanes``, see :mod:`rths.blocks.protocol`); else lane first."""
@@ -277,7 +313,8 @@ def _lane_loop(comp, aliases, records, variant=None):
                 *["        " + line for line in lines]]
 
     states = ", ".join(f"{prefix}state" for prefix, _ in comp.roles())
-    controller_fields = ", ".join(f"c_{name}" for name in state_fields(comp.controller))
+    calls = variant_arguments(variant, state_fields(comp.controller)) if variant is not None else {}
+    flat = sorted({a for names in calls.values() for a in names if a.endswith("_flat")})
     prologue = []
     for prefix, block in comp.roles():
         if not lanes_innermost(block):
@@ -293,7 +330,7 @@ def _lane_loop(comp, aliases, records, variant=None):
                                                    "dc": "dc_lane"}, None, aliases[comp.controller.__module__],
                 state_fields(comp.controller))]
         else:
-            pass_a += [f"    _kc.step(k, d_t, dm_t, f_t, alive, dc_lane, {controller_fields})"]
+            pass_a += [f"    _kc.step(k, d_t, dm_t, f_t, alive, dc_lane, {', '.join(calls['step'])})"]
         pass_a += per_lane(sensors + ["dc = dc_lane[m]"] + after + ["dc_lane[m] = dc"])
     else:
         pass_a = per_lane(prologue + before + controller + after + ["dc_lane[m] = dc", "f_lane[m] = f_meas"])
@@ -309,10 +346,11 @@ def _lane_loop(comp, aliases, records, variant=None):
     if comp.substructure is not None:
         step = _body("n_", comp.substructure, "step", ["k", "n_f_m"], None, aliases[comp.substructure.__module__], "m")
         pass_c = per_lane(records_of("n_", comp.substructure) + ["n_f_m = f_lane[m]"] + step)
-    body = [*_unpack(comp), "n_alive = 0", "for m in range(M):", "    alive[m] = status[m] == 0",
-            "    if alive[m]:", "        n_alive += 1", *([f"_kc.start({controller_fields})"] if variant else []),
+    body = [*_unpack(comp), *[f"{a} = {a[:-len('_flat')]}.reshape({a[:-len('_flat')]}.size)" for a in flat],
+            "n_alive = 0", "for m in range(M):", "    alive[m] = status[m] == 0", "    if alive[m]:",
+            "        n_alive += 1", *([f"_kc.start({', '.join(calls['start'])})"] if variant else []),
             "for k in range(N):", "    if n_alive == 0:", "        break", *pass_a, *pass_b, *pass_c,
-            *([f"_kc.finish({controller_fields})"] if variant else [])]
+            *([f"_kc.finish({', '.join(calls['finish'])})"] if variant else [])]
     # no reference counting in the ensemble loop (it allocates nothing): a lane's view of a
     # stacked array, or an array handed to a helper, costs nothing then
     return ["@njit(cache=True, _nrt=False)",

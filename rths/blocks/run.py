@@ -39,6 +39,7 @@ class LoopResult:
     culprit: int
     kernel_s: float
     blocks: list = field(default_factory=list)  # [(role label, block)] in state order
+    lanes: int = 1  # the runs of the loop call that gave it (an ensemble's: more than one)
 
     @property
     def ok(self):
@@ -275,14 +276,18 @@ class _LanesOff(Exception):
     pass
 
 
-def _lanes_failed(comp, exc):
-    """Remember a lane loop that does not compile, and say so once; a block that raised at run
-    time leaves the ensemble on for the next chunk."""
-    if "numba" not in sys.modules:  # an interpreted process (rths.blocks.kernels.interpreted)
-        return
-    from numba.core.errors import NumbaError
+def _lanes_failed(comp, exc, building=False):
+    """Remember a lane loop that does not compile, or whose source could not be written
+    (``building``: any error there), and say so once; a block that raised at run time leaves
+    the ensemble on for the next chunk."""
+    if not building:
+        if "numba" not in sys.modules:  # an interpreted process (rths.blocks.kernels.interpreted)
+            return
+        from numba.core.errors import NumbaError
 
-    if isinstance(exc, NumbaError) and comp.key() not in NO_LANES:
+        if not isinstance(exc, NumbaError):
+            return
+    if comp.key() not in NO_LANES:
         import re
         import warnings
 
@@ -344,13 +349,15 @@ def run_lanes(prepared):
         # only; the controller's d, tick-major, when it steps its lanes at once (zeros: the lanes
         # not alive read it)
         d_shape = (N if innermost else 1, LANE_BLOCK)
-        dm, force, dc, d_t, *zeros = _arena([(M, N)] * 3 + [d_shape] + [shape for _, _, shape, _ in fresh],
-                                            [False] * 3 + [True] + [zero for _, _, _, zero in fresh])
+        d, dm, force, dc, d_t, *zeros = _arena([(M, N + 8)] * 4 + [d_shape] + [shape for _, _, shape, _ in fresh],
+                                            [False] * 4 + [True] + [zero for _, _, _, zero in fresh])
+        d, dm, force, dc = d[:, :N], dm[:, :N], force[:, :N], dc[:, :N]
+        for m, (i, _, _) in enumerate(group):
+            d[m] = prepared[i].d
         ready = {}
         for (j, name, _, _), z in zip(fresh, zeros):
             ready.setdefault(j, {})[name] = z
         stacked = [_stack(block, lane_states[j], ready.get(j, {})) for j, block in enumerate(blocks)]
-        d = np.ascontiguousarray(np.stack([prepared[i].d for i, _, _ in group]))
         status, k_stop, culprit = np.zeros(M, np.int64), np.full(M, N, np.int64), np.full(M, -1, np.int64)
         strokes = np.array([prepared[i].stroke_limit for i, _, _ in group], dtype=np.float64)
         errors = np.array([prepared[i].error_limit for i, _, _ in group], dtype=np.float64)
@@ -358,14 +365,19 @@ def run_lanes(prepared):
         try:
             if comp.key() in NO_LANES:
                 raise _LanesOff
-            variant = getattr(comp.controller, "lanes_variant", None)
-            variant = variant(stacked[1]) if variant is not None else None  # stacked: in Composition.roles order
-            loop = composed_loop(comp, lanes=True, variant=variant)
+            try:
+                variant = getattr(comp.controller, "lanes_variant", None)
+                variant = variant(stacked[1]) if variant is not None else None  # stacked: in Composition.roles order
+                loop = composed_loop(comp, lanes=True, variant=variant)
+            except Exception as exc:  # noqa: BLE001 - the loop's source: remembered and said, as a compile error
+                _lanes_failed(comp, exc, building=True)
+                raise _LanesOff from exc
             seen = max(M, LANE_BLOCK)  # the lanes a controller's step_lanes sees
             loop(N, M, d, dm, force, dc, strokes, errors, status, k_stop, culprit, np.zeros(seen, np.bool_),
                  np.zeros(seen), np.zeros(seen), d_t, np.zeros(LANE_BLOCK), np.zeros(LANE_BLOCK), *stacked)
         except Exception as exc:  # noqa: BLE001 - a block raised: run each alone, so that the row names the run
-            _lanes_failed(comp, exc)
+            if not isinstance(exc, _LanesOff):
+                _lanes_failed(comp, exc)
             for i, roles, states in group:
                 out[i] = _run_loaded(prepared[i], roles, [_setup(r, b, p, prepared[i].ctx) for r, b, p in roles])
             continue
@@ -373,7 +385,7 @@ def run_lanes(prepared):
         for m, (i, roles, states) in enumerate(group):
             lane_states = [_unstack(block, st, m, orig) for block, st, orig in zip(blocks, stacked, states)]
             out[i] = LoopResult(d[m], dc[m], dm[m], force[m], lane_states, int(status[m]), int(k_stop[m]),
-                                int(culprit[m]), kernel_s, [(role, block) for role, block, _ in roles])
+                                int(culprit[m]), kernel_s, [(role, block) for role, block, _ in roles], M)
     return out
 
 

@@ -187,7 +187,8 @@ def _aem_lanes_variant(s):
     # share the tap spacing and the regressor mode; else None: step_lanes
     if (s.L != s.L[0]).any() or (s.regressor != s.regressor[0]).any():
         return None
-    return generated_step(s.xhat.shape[0], s.z.shape[0], s.im_w.shape[0], int(s.regressor[0]) == REGRESSOR_CAUSAL)
+    return generated_step(s.xhat.shape[0], s.z.shape[0], s.im_w.shape[0], int(s.regressor[0]) == REGRESSOR_CAUSAL,
+                          bool((s.L == 1).all()))
 
 
 class AemAcBlock(ControllerBlock):

@@ -17,15 +17,16 @@ def lane_work(n_state: int, n_consts: int) -> int:
 
 @njit(cache=True, inline="always")
 def block_in(Wb, X, P, dc, base, n, first):
-    """Lanes base .. base+n-1 of the states X (M, n_state), constants P (M, n_consts) and commands
-    dc (M,) into the work row Wb; the block's other lanes repeat lane ``base``. The constants,
-    which do not change during a run, are copied on the ``first`` tick only."""
+    """Lanes base .. base+n-1 of the commands dc (M,) into the work row Wb, and on the run's
+    ``first`` tick their states X (M, n_state) and constants P (M, n_consts) too; the block's
+    other lanes repeat lane ``base``. The states stay in Wb from tick to tick (:func:`block_out`
+    writes them out and puts a stopped lane's back), the constants do not change during a run."""
     n_state, n_consts = X.shape[1], P.shape[1]
     for j in range(LANE_BLOCK):
         m = base + j if j < n else base
-        for i in range(n_state):
-            Wb[i * LANE_BLOCK + j] = X[m, i]
         if first:
+            for i in range(n_state):
+                Wb[i * LANE_BLOCK + j] = X[m, i]
             for i in range(n_consts):
                 Wb[(n_state + i) * LANE_BLOCK + j] = P[m, i]
         Wb[(n_state + n_consts) * LANE_BLOCK + j] = dc[m]
@@ -33,8 +34,15 @@ def block_in(Wb, X, P, dc, base, n, first):
 
 @njit(cache=True, inline="always")
 def block_out(Wb, X, alive, base, n):
-    """The block's new states back into X, for the lanes still alive (the others keep theirs)."""
-    for j in range(n):
-        if alive[base + j]:
+    """The block's new states into X for the lanes still alive; a lane that has stopped, and a
+    pad lane, get their state from X back into Wb, so that each tick computes from the state the
+    lane holds (as when every tick copied it in: the same numbers, and a stopped lane's values
+    never drift into the slow arithmetic of denormals)."""
+    for j in range(LANE_BLOCK):
+        m = base + j if j < n else base
+        if j < n and alive[m]:
             for i in range(X.shape[1]):
-                X[base + j, i] = Wb[i * LANE_BLOCK + j]
+                X[m, i] = Wb[i * LANE_BLOCK + j]
+        else:
+            for i in range(X.shape[1]):
+                Wb[i * LANE_BLOCK + j] = X[m, i]

@@ -76,7 +76,7 @@ def _rhs_scalars(xv, xvd, F, x, v, u, gain, a1b0, a2, b1, b2, a3, m_e, c_e, k_e,
     return xvd, a1b0 * e - b1 * xvd - b2 * xv, xv - a3 * F - a2 * v, v, acc
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _rk4_block(S, h):
     """One RK4 sub-step of every lane of a block ``S``, in place: :func:`silva2020_tick`'s."""
     B = LANE_BLOCK
@@ -101,7 +101,7 @@ def _rk4_block(S, h):
         S[4 * B + j] = v + c * (t1 + 2.0 * t2 + 2.0 * t3 + t4)
 
 
-@njit(cache=True, _nrt=False)  # as the ensemble loop: it allocates nothing, so no reference counting
+@njit(cache=True, _nrt=False, error_model="numpy")  # as the ensemble loop: it allocates nothing, so no reference counting
 def silva2020_tick_lanes(X, P, dc, alive, n_sub, h, W, first):
     """:func:`silva2020_tick` for every alive lane of an ensemble, bit-identical to it lane by lane,
     in blocks of ``LANE_BLOCK`` vectorised across lanes (as :func:`rths.blocks.kernels.plant.plant_tick_lanes`).
