@@ -308,9 +308,9 @@ def _lane_loop(comp, aliases, records, variant=None):
                 out.append(f"{prefix}{name}_lane = {records[(cls.__module__, cls.__qualname__)]}({args})")
         return out
 
-    def per_lane(lines):
-        return ["    for m in range(M):", "        if not alive[m]:", "            continue",
-                *["        " + line for line in lines]]
+    def per_lane(lines, every=()):  # ``every``: lines for the lanes not alive too, first
+        return ["    for m in range(M):", *["        " + line for line in every], "        if not alive[m]:",
+                "            continue", *["        " + line for line in lines]]
 
     states = ", ".join(f"{prefix}state" for prefix, _ in comp.roles())
     calls = variant_arguments(variant, state_fields(comp.controller)) if variant is not None else {}
@@ -322,8 +322,10 @@ def _lane_loop(comp, aliases, records, variant=None):
     before, controller, after = _tick(comp, aliases, stop, lane="m", d_name=("lane", "d"))
     if lanes_innermost(comp.controller):
         sensors = [line for i, b in enumerate(comp.sensors) for line in records_of(f"s{i}_", b)]
+        # d_t's row k for every lane (its memory is not zeroed: a lane that is not alive reads
+        # its own d there), then for the lanes alive as the sensors' A/D or the substructure gave it
         pass_a = per_lane(prologue + before + ["d_t[k, m] = d[m, k]", "dm_t[m] = x_meas", "f_t[m] = f_meas",
-                                               "f_lane[m] = f_meas"])
+                                               "f_lane[m] = f_meas"], every=["d_t[k, m] = d[m, k]"])
         if variant is None:
             pass_a += ["    " + line for line in inline_function(
                 comp.controller.step_lanes, "c_", {"k": "k", "d": "d_t", "dm": "dm_t", "f": "f_t", "alive": "alive",
@@ -365,7 +367,8 @@ def composed_loop(comp: Composition, lanes: bool = False, variant=None):
     ``lanes``, the ensemble loop ``loop_lanes(N, M, d, dm, force, dc_out, stroke_limit,
     error_limit, status, k_stop, culprit, *states)`` (every array with the lane first; the
     status arrays written per lane; ``alive``, ``dc_lane``, ``f_lane``, ``dm_t``, ``f_t`` at least
-    LANE_BLOCK long, ``d_t`` (N, LANE_BLOCK) zeros where the controller has ``step_lanes``), or
+    LANE_BLOCK long, ``d_t`` (N, LANE_BLOCK) where the controller has ``step_lanes``: its row k is
+    written at tick k for the first M lanes, so only the columns after them must be zeros), or
     None when a block's state cannot be stacked; ``variant``: see :func:`loop_source`."""
     module = _composed_module(comp, variant)
     return getattr(module, "loop_lanes", None) if lanes else module.loop

@@ -46,16 +46,19 @@ A block is a class with
   writes each lane's command into ``dc`` (B,), and stores nothing for a lane that is not alive
   (work arrays aside). Either must give each lane the bits of its ``step``. Such a controller
   may also define ``lanes_variant(s) -> (module name, path) | None``: a module generated for
-  the sizes of the stacked state ``s``, with ``start(*fields)``, ``step(k, d, dm, f, alive, dc,
-  *fields)`` and ``finish(*fields)`` (the State's fields in order), which the lane loop calls
-  before its first tick, at each tick instead of ``step_lanes``, and after its last
-  (``aem_ac`` and ``proposed``: :func:`rths.blocks.kernels.aem_lanes.step_source`).
+  the sizes of the stacked state ``s``, with ``start``, ``step`` and ``finish``, which the lane
+  loop calls before its first tick, at each tick instead of ``step_lanes``, and after its last.
+  ``step`` takes the six inputs of ``step_lanes`` first (named as it likes); then each function
+  takes the state fields it names, and ``FIELD_flat`` for a 1-D view of an array field
+  (:func:`rths.blocks.compose.variant_arguments`; ``aem_ac`` and ``proposed``:
+  :func:`rths.blocks.kernels.aem_lanes.step_source`).
 
 The per-tick functions are not called: :mod:`rths.blocks.compose` writes their bodies into
 one loop per composition of blocks (see :mod:`rths.blocks.inline` for why and for the rules a
 function must follow), which numba compiles once and caches.
 """
 
+import functools
 from dataclasses import dataclass, field
 from typing import ClassVar, Optional
 
@@ -112,7 +115,7 @@ class Context:
         step reads before writing, or reads as zeros it never wrote, takes :meth:`zeros`: the
         ensemble tests give these placeholders memory full of NaN, and any such read shows."""
         if self.lanes:
-            return np.broadcast_to(_UNSET, shape if isinstance(shape, tuple) else (shape,))
+            return _placeholder(False, shape if isinstance(shape, tuple) else (shape,))
         return np.zeros(shape)
 
 
@@ -122,10 +125,17 @@ _UNSET = np.zeros((), dtype=np.float64)  # Context.history's placeholders: views
 _UNSET.flags.writeable = False
 
 
+@functools.lru_cache(maxsize=256)
+def _placeholder(zeros: bool, shape: tuple) -> np.ndarray:
+    # one per shape: read-only, so the runs of an ensemble can share it (np.broadcast_to
+    # costs microseconds, and a chunk's set-ups ask for thousands)
+    return np.broadcast_to(_ZERO if zeros else _UNSET, shape)
+
+
 def zeros_placeholder(shape) -> np.ndarray:
     """A read-only array of zeros of ``shape`` that takes no memory (every stride 0), a view of
     one private zero: :func:`is_placeholder` tells it from any array a block makes itself."""
-    return np.broadcast_to(_ZERO, shape if isinstance(shape, tuple) else (shape,))
+    return _placeholder(True, shape if isinstance(shape, tuple) else (shape,))
 
 
 def _placeholder_base(value):

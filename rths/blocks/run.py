@@ -1,5 +1,6 @@
 """Running a composition: set every block up, call its compiled loop, name what ended it."""
 
+import functools
 import sys
 import threading
 from dataclasses import dataclass, field, replace
@@ -222,12 +223,22 @@ def _materialized(state):
     return type(state)(*[np.zeros(v.shape) if is_placeholder(v) else v for v in state])
 
 
+_ROW_PAD = 8
+"""Values after each lane's row of the chunk's (M, N) arrays: rows 64 bytes apart rather than a
+multiple of 4096, which put every lane's value of tick k in one set of the L1 cache (8 ways, 32
+rows: d, d^m, the force and the command; measured 1.16 -> 1.09 ms a run of the benchmark plant)."""
+
+_SMALL = 4096  # elements: an array this small is stacked without looking at its values first
+
+
 def _stack_arrays(values, innermost=False):
     """(M, ...) from M equal-shaped arrays, or (..., M) ``innermost``; the histories the loop will
     fill, set up as zeros or NaN, are made rather than copied. (A field whose every lane is a
     placeholder comes from run_lanes's allocation; one where only some are, from a set-up that
     was redone, is made here.)"""
     first = values[0]
+    if first.size <= _SMALL:  # constants and state: stacked as they are (a placeholder gives its zeros)
+        return np.ascontiguousarray(np.stack(values, axis=-1 if innermost else 0))
     shape = (*first.shape, len(values)) if innermost else (len(values), *first.shape)
     values = [np.zeros(v.shape) if is_placeholder(v) else v for v in values]
     if all(not v.any() for v in values):
@@ -240,17 +251,18 @@ def _stack_arrays(values, innermost=False):
 def _unstack(block, stacked, m, original):
     """Lane m's State: views of the stacked arrays (histories included; strided where the lanes
     are innermost), numbers as set up."""
+    arrays, innermost = _unstack_plan(block)
+    return block.State(*[(v[..., m] if innermost else v[m]) if is_array else o
+                         for v, o, is_array in zip(stacked, original, arrays)])
+
+
+@functools.lru_cache(maxsize=None)
+def _unstack_plan(block):
+    # which fields are arrays, and where the lane is: asked for every run of every chunk
     from .compose import lane_kinds, lanes_innermost
 
     kinds = lane_kinds(block)
-    innermost = lanes_innermost(block)
-
-    def lane(n):
-        if kinds[n] != "array":
-            return getattr(original, n)
-        return getattr(stacked, n)[..., m] if innermost else getattr(stacked, n)[m]
-
-    return block.State(*[lane(n) for n in block.State._fields])
+    return tuple(kinds[n] == "array" for n in block.State._fields), lanes_innermost(block)
 
 
 def _roles(comp, params):
@@ -346,11 +358,11 @@ def run_lanes(prepared):
                  for j, sts in enumerate(lane_states)
                  for name in blocks[j].State._fields if all(is_placeholder(getattr(st, name)) for st in sts)]
         # d^m, the force and the command: written at every tick a lane runs, read up to k_stop
-        # only; the controller's d, tick-major, when it steps its lanes at once (zeros: the lanes
-        # not alive read it)
+        # only; the controller's d, tick-major, when it steps its lanes at once (the loop writes
+        # row k of the chunk's lanes at tick k; the pad lanes after them read zeros)
         d_shape = (N if innermost else 1, LANE_BLOCK)
-        d, dm, force, dc, d_t, *zeros = _arena([(M, N + 8)] * 4 + [d_shape] + [shape for _, _, shape, _ in fresh],
-                                            [False] * 4 + [True] + [zero for _, _, _, zero in fresh])
+        d, dm, force, dc, d_t, *zeros = _arena([(M, N + _ROW_PAD)] * 4 + [d_shape] + [shape for _, _, shape, _ in fresh],
+                                            [False] * 4 + [M < LANE_BLOCK] + [zero for _, _, _, zero in fresh])
         d, dm, force, dc = d[:, :N], dm[:, :N], force[:, :N], dc[:, :N]
         for m, (i, _, _) in enumerate(group):
             d[m] = prepared[i].d

@@ -1,10 +1,13 @@
 """Blocks of lanes for the ensembles' vectorised plant kernels.
 
-A plant's ``step_lanes`` copies its lanes, :data:`LANE_BLOCK` at a time, into one flat work row
+A plant's ``step_lanes`` keeps its lanes, :data:`LANE_BLOCK` at a time, in one flat work row
 as a structure of arrays (row r of lane j at ``W[r * LANE_BLOCK + j]``): the state's rows, then
 the constants', then the held command. A loop over the block's lanes with constant row offsets
 and a branch-free body is one LLVM vectorises; rows in separate arrays, or a stride known only
-at run time, need more run-time alias checks than LLVM makes.
+at run time, need more run-time alias checks than LLVM makes. The state and the constants are
+copied in on a run's first tick only, the command at every tick, and the new state out (the
+benchmark plant's kernel: 24.6 -> 17 ns a lane and tick when the state stopped being copied in
+at every tick and the RK4 block was inlined).
 """
 
 from . import LANE_BLOCK, njit
