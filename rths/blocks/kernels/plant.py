@@ -221,20 +221,33 @@ def plant_tick_lanes(X, P, dc, alive, n_sub, h, W, first):
     """
     M = X.shape[0]
     B = LANE_BLOCK
+    if M == B and _bouc_wen_n2(P, 0, B):
+        # one full block, the lane loop's usual chunk: its sizes known when compiled (the same
+        # arithmetic, fewer instructions around it)
+        _block_tick(W[0], X, P, dc, alive, 0, B, n_sub, h, first)
+        return
     for base in range(0, M, B):
         n = min(B, M - base)
-        vector = True
-        for j in range(n):
-            if P[base + j, _N_BW] != 2.0:
-                vector = False
-        if not vector:
+        if not _bouc_wen_n2(P, base, n):
             for m in range(base, base + n):
                 if alive[m]:
                     X[m, 0], X[m, 1], X[m, 2], X[m, 3], X[m, 4], X[m, 5] = plant_tick(
                         X[m, 0], X[m, 1], X[m, 2], X[m, 3], X[m, 4], X[m, 5], dc[m], n_sub, h, _consts_of_lane(P, m))
             continue
-        Wb = W[base // B]
-        block_in(Wb, X, P, dc, base, n, first)
-        for _ in range(n_sub):
-            _rk4_block(Wb, h)
-        block_out(Wb, X, alive, base, n)
+        _block_tick(W[base // B], X, P, dc, alive, base, n, n_sub, h, first)
+
+
+@njit(cache=True, inline="always")
+def _bouc_wen_n2(P, base, n):
+    for j in range(n):
+        if P[base + j, _N_BW] != 2.0:
+            return False
+    return True
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _block_tick(Wb, X, P, dc, alive, base, n, n_sub, h, first):
+    block_in(Wb, X, P, dc, base, n, first)
+    for _ in range(n_sub):
+        _rk4_block(Wb, h)
+    block_out(Wb, X, alive, base, n)

@@ -101,6 +101,14 @@ def _rk4_block(S, h):
         S[4 * B + j] = v + c * (t1 + 2.0 * t2 + 2.0 * t3 + t4)
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _block_tick(Wb, X, P, dc, alive, base, n, n_sub, h, first):
+    block_in(Wb, X, P, dc, base, n, first)
+    for _ in range(n_sub):
+        _rk4_block(Wb, h)
+    block_out(Wb, X, alive, base, n)
+
+
 @njit(cache=True, _nrt=False, error_model="numpy")  # as the ensemble loop: it allocates nothing, so no reference counting
 def silva2020_tick_lanes(X, P, dc, alive, n_sub, h, W, first):
     """:func:`silva2020_tick` for every alive lane of an ensemble, bit-identical to it lane by lane,
@@ -111,25 +119,31 @@ def silva2020_tick_lanes(X, P, dc, alive, n_sub, h, W, first):
     between the runs of a chunk: a block whose lanes differ takes :func:`silva2020_tick` lane by
     lane); W : (M, LANE_WORK) work (block b uses row b); first : the run's first tick.
     """
-    for base in range(0, X.shape[0], LANE_BLOCK):
-        n = min(LANE_BLOCK, X.shape[0] - base)
-        same = True
-        for m in range(base, base + n):
-            if n_sub[m] != n_sub[base] or h[m] != h[base]:
-                same = False
-        if not same:
-            for m in range(base, base + n):
-                if alive[m]:
-                    X[m, 0], X[m, 1], X[m, 2], X[m, 3], X[m, 4] = silva2020_tick(
-                        X[m, 0], X[m, 1], X[m, 2], X[m, 3], X[m, 4], dc[m], n_sub[m], h[m],
-                        Silva2020Consts(P[m, 0], P[m, 1], P[m, 2], P[m, 3], P[m, 4], P[m, 5], P[m, 6], P[m, 7],
-                                        P[m, 8], P[m, 9]))
+    M = X.shape[0]
+    if M == LANE_BLOCK and _shared_substeps(n_sub, h, 0, LANE_BLOCK):
+        # one full block, the lane loop's usual chunk: its sizes known when compiled (the same
+        # arithmetic; measured 18.9 -> 15.3 ns a lane and tick)
+        _block_tick(W[0], X, P, dc, alive, 0, LANE_BLOCK, n_sub[0], h[0], first)
+        return
+    for base in range(0, M, LANE_BLOCK):
+        n = min(LANE_BLOCK, M - base)
+        if _shared_substeps(n_sub, h, base, n):
+            _block_tick(W[base // LANE_BLOCK], X, P, dc, alive, base, n, n_sub[base], h[base], first)
             continue
-        Wb = W[base // LANE_BLOCK]
-        block_in(Wb, X, P, dc, base, n, first)
-        for _ in range(n_sub[base]):
-            _rk4_block(Wb, h[base])
-        block_out(Wb, X, alive, base, n)
+        for m in range(base, base + n):
+            if alive[m]:
+                X[m, 0], X[m, 1], X[m, 2], X[m, 3], X[m, 4] = silva2020_tick(
+                    X[m, 0], X[m, 1], X[m, 2], X[m, 3], X[m, 4], dc[m], n_sub[m], h[m],
+                    Silva2020Consts(P[m, 0], P[m, 1], P[m, 2], P[m, 3], P[m, 4], P[m, 5], P[m, 6], P[m, 7],
+                                    P[m, 8], P[m, 9]))
+
+
+@njit(cache=True, inline="always")
+def _shared_substeps(n_sub, h, base, n):
+    for m in range(base, base + n):
+        if n_sub[m] != n_sub[base] or h[m] != h[base]:
+            return False
+    return True
 
 
 @njit(cache=True, inline="always")
