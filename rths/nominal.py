@@ -100,12 +100,17 @@ def im_weights(c, fs, L):
     fs : controller rate [Hz].
     L : tap spacing [ticks]; Delta = L / fs.
     """
+    return np.array(_im_weights_cached(tuple(map(float, c)), float(fs), L))
+
+
+@lru_cache(maxsize=256)  # every run of a sweep asks for the same few (10 us each)
+def _im_weights_cached(c, fs, L):
     n = len(c) - 1
     delta = L / fs
     w = np.zeros(n + 1)
     for i in range(n + 1):
         w[i] = sum(c[j] * (-1) ** i * comb(j, i) / delta**j for j in range(i, n + 1))
-    return w
+    return tuple(w)
 
 
 def zoh_state_space(num, den, fs):

@@ -208,6 +208,9 @@ def state_fields(block) -> tuple:
     return tuple(fields)
 
 
+_F64, _I64 = np.dtype(np.float64), np.dtype(np.int64)  # check_state's fast test: numpy's own instances
+
+
 def check_state(block, state):
     """The state a set-up returned: the block's NamedTuple of float64/int64 arrays, numbers and
     NamedTuples of numbers."""
@@ -218,7 +221,9 @@ def check_state(block, state):
         if isinstance(value, np.ndarray):
             if is_placeholder(value):  # Context.zeros in an ensemble's set-up
                 continue
-            if value.dtype not in (np.float64, np.int64) or not value.flags.c_contiguous:
+            dtype = value.dtype
+            if (dtype is not _F64 and dtype is not _I64 and dtype not in (np.float64, np.int64)) \
+                    or not value.flags.c_contiguous:
                 raise TypeError(f"block {block.name}: state field {name!r}: expected a C-contiguous float64 or "
                                 f"int64 array, found {value.dtype}")
         elif isinstance(value, tuple) and hasattr(value, "_fields"):

@@ -116,16 +116,10 @@ def run_composition(comp: Composition, params: dict, ctx, d, stroke_limit: float
 def lane_key(comp: Composition, states, N: int):
     """Runs can share a lane call when they share the composition, the length and every state
     field's type and shape (e.g. the same q); the key of that."""
-    def sig(state):
-        out = []
-        for v in state:
-            if isinstance(v, np.ndarray):
-                out.append(("a", v.dtype.str, v.shape))
-            elif isinstance(v, tuple):
-                out.append(("r", type(v).__qualname__, len(v)))
-            else:
-                out.append(("n", "i" if isinstance(v, (int, np.integer)) else "f"))
-        return tuple(out)
+    def sig(state):  # every run of a chunk asks: kept cheap (a dtype, not its string)
+        return tuple(("a", v.dtype, v.shape) if isinstance(v, np.ndarray) else
+                     ("r", type(v).__qualname__, len(v)) if isinstance(v, tuple) else
+                     ("n", "i" if isinstance(v, (int, np.integer)) else "f") for v in state)
 
     return (comp.key(), N, tuple(sig(s) for s in states))
 
