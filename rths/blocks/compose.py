@@ -323,8 +323,10 @@ def _lane_loop(comp, aliases, records, variant=None):
     if lanes_innermost(comp.controller):
         sensors = [line for i, b in enumerate(comp.sensors) for line in records_of(f"s{i}_", b)]
         # d_t's row k for every lane (its memory is not zeroed: a lane that is not alive reads
-        # its own d there), then for the lanes alive as the sensors' A/D or the substructure gave it
-        pass_a = per_lane(prologue + before + ["d_t[k, m] = d[m, k]", "dm_t[m] = x_meas", "f_t[m] = f_meas",
+        # its own d there), and again for the lanes alive where the sensors' A/D or the
+        # substructure wrote d_k
+        writes_d = comp.substructure is not None or any("desired" in b.functions() for b in comp.sensors)
+        pass_a = per_lane(prologue + before + ["d_t[k, m] = d[m, k]"] * writes_d + ["dm_t[m] = x_meas", "f_t[m] = f_meas",
                                                "f_lane[m] = f_meas"], every=["d_t[k, m] = d[m, k]"])
         if variant is None:
             pass_a += ["    " + line for line in inline_function(
