@@ -83,6 +83,31 @@ def test_lanes_are_grouped_by_state_shape_and_each_run_equals_its_single_loop():
             np.testing.assert_array_equal(getattr(lane, field), getattr(alone, field), err_msg=field)
 
 
+def test_a_chunk_that_tracks_one_array_reads_it_in_place_and_a_loop_that_writes_d_copies_it():
+    """Runs of a chunk that track the same array read it where it is (no copy per lane); runs
+    whose arrays are equal but distinct, and a loop whose A/D writes d, take their own copies.
+    Each way: every run equals its single run, and the caller's array is never written."""
+    from rths.sensors import Converter
+
+    d = ChirpSignal(type="chirp", f0_hz=0.1, f1_hz=10, amplitude_m=0.005, duration_s=2.0).generate(FS)
+    keep = d.copy()
+    specs = [ProposedController(type="proposed", kp=1.0 + i) for i in range(3)]
+    shared = [prepare_tracking(d, FS, s, PlantParams(), 2) for s in specs]
+    own = [prepare_tracking(d if i == 0 else d.copy(), FS, s, PlantParams(), 2) for i, s in enumerate(specs)]
+    quantised = [prepare_tracking(d, FS, s, PlantParams(), 2, [Converter(type="converter", quantum=1e-4)])
+                 for s in specs]
+    for case, prepared in (("shared", shared), ("own", own), ("quantised", quantised)):
+        out = run_lanes(prepared)
+        assert [loop.lanes for loop in out] == [3, 3, 3], case
+        for pr, loop in zip(prepared, out):
+            alone, lane = pr.run(), pr.finish(loop)
+            for field in ("d", "dc", "dm", "force", "dff", "da", "dfb", "xhat"):
+                np.testing.assert_array_equal(getattr(lane, field), getattr(alone, field), err_msg=f"{case} {field}")
+            if case == "shared":
+                assert loop.d is pr.d  # as a single run's: the array it tracked
+        np.testing.assert_array_equal(d, keep, err_msg=case)
+    assert not np.array_equal(quantised[0].finish(run_lanes(quantised)[0]).d, d)  # the A/D wrote its copy
+
 def test_a_setup_that_fails_in_a_chunk_names_its_run_and_spares_the_others(tmp_path):
     prepared = _prepared([ProposedController(type="proposed")] * 3, [PlantParams()] * 3)
     bad = prepared[1]

@@ -279,6 +279,10 @@ def variant_arguments(variant, fields) -> dict:
     return out
 
 
+def writes_desired(comp) -> bool:
+    """Whether the loop writes d: a substructure's d_k, or a sensor's A/D of d_k."""
+    return comp.substructure is not None or any("desired" in b.functions() for b in comp.sensors)
+
 def lanes_innermost(block) -> bool:
     """Whether an ensemble stacks ``block``'s state lane-innermost, :data:`LANE_BLOCK` lanes (a
     controller with ``step_lanes``, see :mod:`rths.blocks.protocol`); else lane first."""
@@ -325,7 +329,7 @@ def _lane_loop(comp, aliases, records, variant=None):
         # d_t's row k for every lane (its memory is not zeroed: a lane that is not alive reads
         # its own d there), and again for the lanes alive where the sensors' A/D or the
         # substructure wrote d_k
-        writes_d = comp.substructure is not None or any("desired" in b.functions() for b in comp.sensors)
+        writes_d = writes_desired(comp)
         pass_a = per_lane(prologue + before + ["d_t[k, m] = d[m, k]"] * writes_d + ["dm_t[m] = x_meas", "f_t[m] = f_meas",
                                                "f_lane[m] = f_meas"], every=["d_t[k, m] = d[m, k]"])
         if variant is None:

@@ -214,22 +214,43 @@ _F64, _I64 = np.dtype(np.float64), np.dtype(np.int64)  # check_state's fast test
 def check_state(block, state):
     """The state a set-up returned: the block's NamedTuple of float64/int64 arrays, numbers and
     NamedTuples of numbers."""
+    state_signature(block, state)
+    return state
+
+
+_INT_SIG, _FLOAT_SIG = ("n", "i"), ("n", "f")
+
+
+def state_signature(block, state) -> tuple:
+    """:func:`check_state`'s test, and what runs must share for an ensemble to stack their states
+    into one lane call: each field's dtype and shape, record type and length, or number kind (one
+    pass: an ensemble asks for every run of every chunk)."""
     if not isinstance(state, block.State):
         raise TypeError(f"block {block.name or block.__name__}: setup returned {type(state).__name__}, "
                         f"expected its State")
+    sig = []
     for name, value in zip(state._fields, state):
-        if isinstance(value, np.ndarray):
-            if is_placeholder(value):  # Context.zeros in an ensemble's set-up
-                continue
-            dtype = value.dtype
-            if (dtype is not _F64 and dtype is not _I64 and dtype not in (np.float64, np.int64)) \
-                    or not value.flags.c_contiguous:
-                raise TypeError(f"block {block.name}: state field {name!r}: expected a C-contiguous float64 or "
-                                f"int64 array, found {value.dtype}")
+        kind = type(value)
+        if kind is float:
+            sig.append(_FLOAT_SIG)
+        elif kind is int:
+            sig.append(_INT_SIG)
+        elif isinstance(value, np.ndarray):
+            dtype, flags = value.dtype, value.flags
+            # a placeholder (read-only: Context.zeros in an ensemble's set-up) is not tested
+            if flags.writeable or not is_placeholder(value):
+                if (dtype is not _F64 and dtype is not _I64 and dtype not in (np.float64, np.int64)) \
+                        or not flags.c_contiguous:
+                    raise TypeError(f"block {block.name}: state field {name!r}: expected a C-contiguous float64 or "
+                                    f"int64 array, found {value.dtype}")
+            sig.append(("a", dtype, value.shape))
         elif isinstance(value, tuple) and hasattr(value, "_fields"):
             if not all(isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) for v in value):
                 raise TypeError(f"block {block.name}: state field {name!r}: a NamedTuple of numbers only")
+            sig.append(("r", kind.__qualname__, len(value)))
         elif not isinstance(value, (int, float, np.integer, np.floating)) or isinstance(value, bool):
             raise TypeError(f"block {block.name}: state field {name!r}: expected an array, a number or a "
                             f"NamedTuple of numbers, found {type(value).__name__}")
-    return state
+        else:
+            sig.append(_INT_SIG if isinstance(value, (int, np.integer)) else _FLOAT_SIG)
+    return tuple(sig)

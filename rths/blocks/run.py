@@ -1,6 +1,7 @@
 """Running a composition: set every block up, call its compiled loop, name what ended it."""
 
 import functools
+import math
 import sys
 import threading
 from dataclasses import dataclass, field, replace
@@ -12,7 +13,7 @@ from .status import STATUS_BOUND, STATUS_ERROR, STATUS_NONFINITE, STATUS_OK, STA
 from .compose import (CULPRIT_CONTROLLER, CULPRIT_PLANT, CULPRIT_SENSOR0, CULPRIT_SUBSTRUCTURE,
                       Composition, composed_loop)
 from .kernels import LANE_BLOCK
-from .protocol import check_state, is_placeholder, needs_zeros
+from .protocol import is_placeholder, needs_zeros, state_signature
 
 STATUS_WORDS = {STATUS_OK: "ok", STATUS_NONFINITE: "diverged", STATUS_STROKE: "diverged",
                 STATUS_BOUND: "diverged", STATUS_ERROR: "diverged"}
@@ -79,9 +80,12 @@ class LoopResult:
         return None if block is None else f"{self.culprit_role()} block {block.name!r}"
 
 
-def _setup(role, block, params, ctx):
+def _setup(role, block, params, ctx, signed=False):
+    # signed: (state, its state_signature) rather than the state
     try:
-        return check_state(block, block.setup(params, ctx))
+        state = block.setup(params, ctx)
+        sig = state_signature(block, state)
+        return (state, sig) if signed else state
     except Exception as exc:  # noqa: BLE001 - named and re-raised: the run becomes an error row
         raise BlockRunError(f"{role} block {block.name!r}: set-up failed: {type(exc).__name__}: {exc}") from exc
 
@@ -113,15 +117,10 @@ def run_composition(comp: Composition, params: dict, ctx, d, stroke_limit: float
 # ensembles: many runs of one composition in one call
 
 
-def lane_key(comp: Composition, states, N: int):
+def lane_key(comp: Composition, signatures, N: int):
     """Runs can share a lane call when they share the composition, the length and every state
-    field's type and shape (e.g. the same q); the key of that."""
-    def sig(state):  # every run of a chunk asks: kept cheap (a dtype, not its string)
-        return tuple(("a", v.dtype, v.shape) if isinstance(v, np.ndarray) else
-                     ("r", type(v).__qualname__, len(v)) if isinstance(v, tuple) else
-                     ("n", "i" if isinstance(v, (int, np.integer)) else "f") for v in state)
-
-    return (comp.key(), N, tuple(sig(s) for s in states))
+    field's type and shape (e.g. the same q: each block's :func:`state_signature`); the key of that."""
+    return (comp.key(), N, tuple(signatures))
 
 
 ARENA_POOL_BYTES = 256 * 2**20
@@ -143,7 +142,7 @@ def _arena(shapes, zeroed):
     a reference to it: none is handed out twice): fresh memory costs its page faults again,
     and zeroing it again a memset; together about a tenth of an ensemble (3.11 -> 2.77 ms per
     run of ``proposed``, 256 runs of 20 s)."""
-    sizes = [int(np.prod(shape)) for shape in shapes]
+    sizes = [math.prod(shape) for shape in shapes]
     total = sum(sizes)
     with _POOL_LOCK:  # threads of one process (a Dask worker's) never share an arena
         memory = _free_arena(total)
@@ -232,14 +231,20 @@ def _stack_arrays(values, innermost=False):
     was redone, is made here.)"""
     first = values[0]
     if first.size <= _SMALL:  # constants and state: stacked as they are (a placeholder gives its zeros)
-        return np.ascontiguousarray(np.stack(values, axis=-1 if innermost else 0))
+        return _lanes_last(np.array(values)) if innermost else np.array(values)
     shape = (*first.shape, len(values)) if innermost else (len(values), *first.shape)
     values = [np.zeros(v.shape) if is_placeholder(v) else v for v in values]
     if all(not v.any() for v in values):
         return np.zeros(shape, dtype=first.dtype)
     if first.dtype.kind == "f" and all(np.isnan(v).all() for v in values):
         return np.full(shape, np.nan)
-    return np.ascontiguousarray(np.stack(values, axis=-1 if innermost else 0))
+    return _lanes_last(np.array(values)) if innermost else np.ascontiguousarray(np.stack(values))
+
+
+def _lanes_last(lanes_first):
+    # (M, ...) -> (..., M), C-contiguous (np.array of the lanes, then one transposed copy: 2.5x
+    # faster than np.stack on an axis of its own for the small fields a chunk stacks by the dozen)
+    return np.ascontiguousarray(lanes_first.transpose(*range(1, lanes_first.ndim), 0))
 
 
 def _unstack(block, stacked, m, original):
@@ -320,14 +325,16 @@ def run_lanes(prepared):
         roles = _roles(pr.comp, pr.params)
         ctx = replace(pr.ctx, lanes=True)  # Context.zeros: placeholders, allocated once per chunk
         try:
-            states = [_setup(role, block, p, ctx) for role, block, p in roles]
+            signed = [_setup(role, block, p, ctx, signed=True) for role, block, p in roles]
         except BlockRunError:
             try:  # a set-up that writes what Context.zeros gave it: as for a single run
-                states = [_setup(role, block, p, pr.ctx) for role, block, p in roles]
+                signed = [_setup(role, block, p, pr.ctx, signed=True) for role, block, p in roles]
             except BlockRunError as exc:
                 out[i] = exc
                 continue
-        key = (lane_key(pr.comp, states, len(pr.d)), pr.ctx.fs, pr.ctx.substeps) if lanes_possible(pr.comp) else i
+        states = [state for state, _ in signed]
+        key = (lane_key(pr.comp, [sig for _, sig in signed], len(pr.d)), pr.ctx.fs, pr.ctx.substeps) \
+            if lanes_possible(pr.comp) else i
         setups.setdefault(key, []).append((i, roles, states))
     def width(group):
         return min(LANES, LANE_BLOCK) if lanes_innermost(prepared[group[0][0]].comp.controller) else LANES
@@ -347,19 +354,24 @@ def run_lanes(prepared):
         def lanes_of(block, shape):
             return (*shape, LANE_BLOCK) if lanes_innermost(block) else (M, *shape)
 
-        fresh = [(j, name, lanes_of(blocks[j], getattr(sts[0], name).shape),
-                  any(needs_zeros(getattr(st, name)) for st in sts))
-                 for j, sts in enumerate(lane_states)
-                 for name in blocks[j].State._fields if all(is_placeholder(getattr(st, name)) for st in sts)]
+        fresh = _fresh_fields(blocks, lane_states, lanes_of)
         # d^m, the force and the command: written at every tick a lane runs, read up to k_stop
         # only; the controller's d, tick-major, when it steps its lanes at once (the loop writes
         # row k of the chunk's lanes at tick k; the pad lanes after them read zeros)
         d_shape = (N if innermost else 1, LANE_BLOCK)
-        d, dm, force, dc, d_t, *zeros = _arena([(M, N + _ROW_PAD)] * 4 + [d_shape] + [shape for _, _, shape, _ in fresh],
-                                            [False] * 4 + [M < LANE_BLOCK] + [zero for _, _, _, zero in fresh])
-        d, dm, force, dc = d[:, :N], dm[:, :N], force[:, :N], dc[:, :N]
-        for m, (i, _, _) in enumerate(group):
-            d[m] = prepared[i].d
+        shared = _shared_desired(comp, [prepared[i].d for i, _, _ in group])
+        rows = 3 if shared is not None else 4
+        dm, force, dc, *rest = _arena([(M, N + _ROW_PAD)] * rows + [d_shape] + [shape for _, _, shape, _ in fresh],
+                                      [False] * rows + [M < LANE_BLOCK] + [zero for _, _, _, zero in fresh])
+        if shared is not None:
+            d = shared
+        else:
+            d, *rest = rest
+            d = d[:, :N]
+            for m, (i, _, _) in enumerate(group):
+                d[m] = prepared[i].d
+        d_t, *zeros = rest
+        dm, force, dc = dm[:, :N], force[:, :N], dc[:, :N]
         ready = {}
         for (j, name, _, _), z in zip(fresh, zeros):
             ready.setdefault(j, {})[name] = z
@@ -390,9 +402,45 @@ def run_lanes(prepared):
         kernel_s = (perf_counter() - t0) / M
         for m, (i, roles, states) in enumerate(group):
             lane_states = [_unstack(block, st, m, orig) for block, st, orig in zip(blocks, stacked, states)]
-            out[i] = LoopResult(d[m], dc[m], dm[m], force[m], lane_states, int(status[m]), int(k_stop[m]),
+            out[i] = LoopResult(prepared[i].d if shared is not None else d[m], dc[m], dm[m], force[m], lane_states,
+                                int(status[m]), int(k_stop[m]),
                                 int(culprit[m]), kernel_s, [(role, block) for role, block, _ in roles], M)
     return out
+
+
+def _fresh_fields(blocks, lane_states, lanes_of):
+    """[(block index, field, stacked shape, zeroed)] of the fields whose every lane is a
+    placeholder: the chunk allocates them once. Placeholders are shared per shape, so the usual
+    case is one object in every lane (an identity test, not a placeholder test, per lane)."""
+    fresh = []
+    for j, sts in enumerate(lane_states):
+        for name in blocks[j].State._fields:
+            first = getattr(sts[0], name)
+            if not is_placeholder(first):
+                continue
+            values = [getattr(st, name) for st in sts]
+            if all(v is first for v in values):
+                zero = needs_zeros(first)
+            elif all(is_placeholder(v) for v in values):
+                zero = any(needs_zeros(v) for v in values)
+            else:
+                continue
+            fresh.append((j, name, lanes_of(blocks[j], first.shape), zero))
+    return fresh
+
+
+def _shared_desired(comp, ds):
+    """The chunk's (M, N) desired displacements as one read-only-by-use view of a single array
+    (every row the same memory, stride 0) when every lane tracks that same array and no block
+    of the loop writes d (no substructure, no sensor's A/D of d, a controller that reads the
+    loop's own tick-major copy): the copy of d per lane saved (about 2% of a run); else None."""
+    from .compose import lanes_innermost, writes_desired
+
+    first = ds[0]
+    if not all(v is first for v in ds) or not lanes_innermost(comp.controller) or writes_desired(comp) \
+            or first.dtype != np.float64 or first.ndim != 1 or first.strides != (8,) or not first.flags.writeable:
+        return None
+    return np.lib.stride_tricks.as_strided(first, (len(ds), len(first)), (0, 8))
 
 
 def _run_loaded(pr, roles, states):
