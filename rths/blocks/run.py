@@ -340,72 +340,120 @@ def run_lanes(prepared):
         return min(LANES, LANE_BLOCK) if lanes_innermost(prepared[group[0][0]].comp.controller) else LANES
 
     chunks = [g[j:j + width(g)] for g in setups.values() for j in range(0, len(g), width(g))]
+    # every chunk made ready first, then every loop: a loop streams its histories through the
+    # caches, so the set-ups' Python objects and small arrays are touched while they are still
+    # there rather than after each loop (measured with /tmp/s/prof.py, interleaved with the commit before: set-up outside the loops 0.116-0.138 -> 0.097-0.099 ms a run of the benchmark plant)
+    ready = []
     for group in chunks:
         if len(group) == 1:
             i, roles, states = group[0]
             out[i] = _run_loaded(prepared[i], roles, [_materialized(st) for st in states])
-            continue
-        comp = prepared[group[0][0]].comp
-        blocks = [block for _, block, _ in group[0][1]]
-        M, N = len(group), len(prepared[group[0][0]].d)
-        lane_states = [[states[j] for _, _, states in group] for j in range(len(blocks))]
-        innermost = lanes_innermost(comp.controller)
-
-        def lanes_of(block, shape):
-            return (*shape, LANE_BLOCK) if lanes_innermost(block) else (M, *shape)
-
-        fresh = _fresh_fields(blocks, lane_states, lanes_of)
-        # d^m, the force and the command: written at every tick a lane runs, read up to k_stop
-        # only; the controller's d, tick-major, when it steps its lanes at once (the loop writes
-        # row k of the chunk's lanes at tick k; the pad lanes after them read zeros)
-        d_shape = (N if innermost else 1, LANE_BLOCK)
-        shared = _shared_desired(comp, [prepared[i].d for i, _, _ in group])
-        rows = 3 if shared is not None else 4
-        dm, force, dc, *rest = _arena([(M, N + _ROW_PAD)] * rows + [d_shape] + [shape for _, _, shape, _ in fresh],
-                                      [False] * rows + [M < LANE_BLOCK] + [zero for _, _, _, zero in fresh])
-        if shared is not None:
-            d = shared
         else:
-            d, *rest = rest
-            d = d[:, :N]
-            for m, (i, _, _) in enumerate(group):
-                d[m] = prepared[i].d
-        d_t, *zeros = rest
-        dm, force, dc = dm[:, :N], force[:, :N], dc[:, :N]
-        ready = {}
-        for (j, name, _, _), z in zip(fresh, zeros):
-            ready.setdefault(j, {})[name] = z
-        stacked = [_stack(block, lane_states[j], ready.get(j, {})) for j, block in enumerate(blocks)]
-        status, k_stop, culprit = np.zeros(M, np.int64), np.full(M, N, np.int64), np.full(M, -1, np.int64)
-        strokes = np.array([prepared[i].stroke_limit for i, _, _ in group], dtype=np.float64)
-        errors = np.array([prepared[i].error_limit for i, _, _ in group], dtype=np.float64)
-        t0 = perf_counter()
-        try:
-            if comp.key() in NO_LANES:
-                raise _LanesOff
-            try:
-                variant = getattr(comp.controller, "lanes_variant", None)
-                variant = variant(stacked[1]) if variant is not None else None  # stacked: in Composition.roles order
-                loop = composed_loop(comp, lanes=True, variant=variant)
-            except Exception as exc:  # noqa: BLE001 - the loop's source: remembered and said, as a compile error
-                _lanes_failed(comp, exc, building=True)
-                raise _LanesOff from exc
-            seen = max(M, LANE_BLOCK)  # the lanes a controller's step_lanes sees
-            loop(N, M, d, dm, force, dc, strokes, errors, status, k_stop, culprit, np.zeros(seen, np.bool_),
-                 np.zeros(seen), np.zeros(seen), d_t, np.zeros(LANE_BLOCK), np.zeros(LANE_BLOCK), *stacked)
-        except Exception as exc:  # noqa: BLE001 - a block raised: run each alone, so that the row names the run
-            if not isinstance(exc, _LanesOff):
-                _lanes_failed(comp, exc)
-            for i, roles, states in group:
-                out[i] = _run_loaded(prepared[i], roles, [_setup(r, b, p, prepared[i].ctx) for r, b, p in roles])
-            continue
-        kernel_s = (perf_counter() - t0) / M
-        for m, (i, roles, states) in enumerate(group):
-            lane_states = [_unstack(block, st, m, orig) for block, st, orig in zip(blocks, stacked, states)]
-            out[i] = LoopResult(prepared[i].d if shared is not None else d[m], dc[m], dm[m], force[m], lane_states,
-                                int(status[m]), int(k_stop[m]),
-                                int(culprit[m]), kernel_s, [(role, block) for role, block, _ in roles], M)
+            chunk = _ready_chunk(prepared, group, out)
+            if chunk is not None:
+                ready.append(chunk)
+    for chunk in ready:
+        _run_chunk(prepared, chunk, out)
     return out
+
+
+@dataclass
+class _Chunk:
+    """A chunk of runs ready for its lane loop: the loop and its arguments, and the runs' results,
+    whose histories are views of those arguments (the status fields are filled after the loop)."""
+
+    group: list  # [(index in prepared, roles, states)]
+    comp: Composition
+    loop: object
+    args: tuple
+    status: np.ndarray
+    k_stop: np.ndarray
+    culprit: np.ndarray
+
+
+def _run_alone(prepared, group, out):
+    for i, roles, _ in group:
+        out[i] = _run_loaded(prepared[i], roles, [_setup(r, b, p, prepared[i].ctx) for r, b, p in roles])
+
+
+def _ready_chunk(prepared, group, out):
+    """The :class:`_Chunk` of a group of runs; or None when its composition runs no lane loop
+    (its runs are then run alone, into ``out``)."""
+    from .compose import lanes_innermost
+
+    comp = prepared[group[0][0]].comp
+    if comp.key() in NO_LANES:
+        _run_alone(prepared, group, out)
+        return None
+    blocks = [block for _, block, _ in group[0][1]]
+    M, N = len(group), len(prepared[group[0][0]].d)
+    lane_states = [[states[j] for _, _, states in group] for j in range(len(blocks))]
+    innermost = lanes_innermost(comp.controller)
+
+    def lanes_of(block, shape):
+        return (*shape, LANE_BLOCK) if lanes_innermost(block) else (M, *shape)
+
+    fresh = _fresh_fields(blocks, lane_states, lanes_of)
+    # d^m, the force and the command: written at every tick a lane runs, read up to k_stop
+    # only; the controller's d, tick-major, when it steps its lanes at once (the loop writes
+    # row k of the chunk's lanes at tick k; the pad lanes after them read zeros)
+    d_shape = (N if innermost else 1, LANE_BLOCK)
+    shared = _shared_desired(comp, [prepared[i].d for i, _, _ in group])
+    rows = 3 if shared is not None else 4
+    dm, force, dc, *rest = _arena([(M, N + _ROW_PAD)] * rows + [d_shape] + [shape for _, _, shape, _ in fresh],
+                                  [False] * rows + [M < LANE_BLOCK] + [zero for _, _, _, zero in fresh])
+    if shared is not None:
+        d = shared
+    else:
+        d, *rest = rest
+        d = d[:, :N]
+        for m, (i, _, _) in enumerate(group):
+            d[m] = prepared[i].d
+    d_t, *zeros = rest
+    dm, force, dc = dm[:, :N], force[:, :N], dc[:, :N]
+    ready = {}
+    for (j, name, _, _), z in zip(fresh, zeros):
+        ready.setdefault(j, {})[name] = z
+    stacked = [_stack(block, lane_states[j], ready.get(j, {})) for j, block in enumerate(blocks)]
+    try:
+        variant = getattr(comp.controller, "lanes_variant", None)
+        variant = variant(stacked[1]) if variant is not None else None  # stacked: in Composition.roles order
+        loop = composed_loop(comp, lanes=True, variant=variant)
+    except Exception as exc:  # noqa: BLE001 - the loop's source: remembered and said, as a compile error
+        _lanes_failed(comp, exc, building=True)
+        _run_alone(prepared, group, out)
+        return None
+    status, k_stop, culprit = np.zeros(M, np.int64), np.full(M, N, np.int64), np.full(M, -1, np.int64)
+    strokes = np.array([prepared[i].stroke_limit for i, _, _ in group], dtype=np.float64)
+    errors = np.array([prepared[i].error_limit for i, _, _ in group], dtype=np.float64)
+    seen = max(M, LANE_BLOCK)  # the lanes a controller's step_lanes sees
+    args = (N, M, d, dm, force, dc, strokes, errors, status, k_stop, culprit, np.zeros(seen, np.bool_),
+            np.zeros(seen), np.zeros(seen), d_t, np.zeros(LANE_BLOCK), np.zeros(LANE_BLOCK), *stacked)
+    for m, (i, roles, states) in enumerate(group):
+        views = [_unstack(block, st, m, orig) for block, st, orig in zip(blocks, stacked, states)]
+        out[i] = LoopResult(prepared[i].d if shared is not None else d[m], dc[m], dm[m], force[m], views,
+                            STATUS_OK, N, -1, 0.0, [(role, block) for role, block, _ in roles], M)
+    return _Chunk(group, comp, loop, args, status, k_stop, culprit)
+
+
+def _run_chunk(prepared, chunk, out):
+    """A ready chunk's lane loop, its runs' status into their results; if a block raised (or
+    an earlier chunk found that the loop does not compile), each run alone instead."""
+    t0 = perf_counter()
+    try:
+        if chunk.comp.key() in NO_LANES:
+            raise _LanesOff
+        chunk.loop(*chunk.args)
+    except Exception as exc:  # noqa: BLE001 - a block raised: run each alone, so that the row names the run
+        if not isinstance(exc, _LanesOff):
+            _lanes_failed(chunk.comp, exc)
+        _run_alone(prepared, chunk.group, out)
+        return
+    kernel_s = (perf_counter() - t0) / len(chunk.group)
+    for m, (i, _, _) in enumerate(chunk.group):
+        res = out[i]
+        res.status, res.k_stop, res.culprit = int(chunk.status[m]), int(chunk.k_stop[m]), int(chunk.culprit[m])
+        res.kernel_s = kernel_s
 
 
 def _fresh_fields(blocks, lane_states, lanes_of):
