@@ -108,6 +108,33 @@ def test_a_chunk_that_tracks_one_array_reads_it_in_place_and_a_loop_that_writes_
         np.testing.assert_array_equal(d, keep, err_msg=case)
     assert not np.array_equal(quantised[0].finish(run_lanes(quantised)[0]).d, d)  # the A/D wrote its copy
 
+def test_runs_with_equal_builtin_parameters_share_one_setup_and_each_equals_its_single_run(monkeypatch):
+    """A built-in block's set-up is done once for consecutive runs whose parameters (equal, not
+    the same object) and context are equal; a run that then goes alone (here: the only run of its
+    plant) sets its blocks up again, since its loop writes the state the others share."""
+    from rths.blocks.builtin.controllers import ProposedBlock
+
+    calls = []
+    setup = ProposedBlock.setup
+    monkeypatch.setattr(ProposedBlock, "setup", staticmethod(lambda p, ctx: calls.append(p) or setup(p, ctx)))
+    nominal = {"numerator": [2.7e6], "denominator": [1.0, 275.0, 6.8e4, 2.7e6]}
+    specs = [ProposedController(type="proposed", nominal=nominal, kp=1.5) for _ in range(4)]
+    # the lone run first: its loop runs before the others' chunk is stacked
+    plants = [PlantParams(model="silva2020"), PlantParams(), PlantParams(actuator={"m": 90.0}),
+              PlantParams(actuator={"m": 70.0})]
+    prepared = _prepared(specs, plants, seconds=1.0)
+    out = run_lanes(prepared)
+    assert [loop.lanes for loop in out] == [1, 3, 3, 3]
+    assert len(calls) == 2  # once for the four runs, once again for the one that ran alone
+    for pr, loop in zip(prepared, out):
+        alone, lane = pr.run(), pr.finish(loop)
+        assert lane.status == alone.status == "ok"
+        for field in ("d", "dc", "dm", "force", "dff", "da", "dfb", "xhat"):
+            np.testing.assert_array_equal(getattr(lane, field), getattr(alone, field), err_msg=field)
+    calls.clear()
+    run_lanes(_prepared(specs[:2], plants[2:], seconds=1.0) + _prepared(specs[:1], plants[3:], seconds=0.5))
+    assert len(calls) == 2  # another length: another context
+
 def test_a_setup_that_fails_in_a_chunk_names_its_run_and_spares_the_others(tmp_path):
     prepared = _prepared([ProposedController(type="proposed")] * 3, [PlantParams()] * 3)
     bad = prepared[1]

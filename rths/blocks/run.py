@@ -4,7 +4,7 @@ import functools
 import math
 import sys
 import threading
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from time import perf_counter
 
 import numpy as np
@@ -13,7 +13,7 @@ from .status import STATUS_BOUND, STATUS_ERROR, STATUS_NONFINITE, STATUS_OK, STA
 from .compose import (CULPRIT_CONTROLLER, CULPRIT_PLANT, CULPRIT_SENSOR0, CULPRIT_SUBSTRUCTURE,
                       Composition, composed_loop)
 from .kernels import LANE_BLOCK
-from .protocol import is_placeholder, needs_zeros, state_signature
+from .protocol import Context, is_placeholder, needs_zeros, state_signature
 
 STATUS_WORDS = {STATUS_OK: "ok", STATUS_NONFINITE: "diverged", STATUS_STROKE: "diverged",
                 STATUS_BOUND: "diverged", STATUS_ERROR: "diverged"}
@@ -315,17 +315,19 @@ def run_lanes(prepared):
     (results bit-identical to :func:`run_composition` of each); any other runs alone.
 
     Returns one :class:`LoopResult` per run, in order, or the exception its set-up raised
-    (:class:`BlockRunError`), so that one bad run does not stop the others.
+    (:class:`BlockRunError`), so that one bad run does not stop the others. A built-in block is
+    set up once for consecutive runs with equal parameters and context (:func:`_lane_setups`);
+    a user's block, whose set-up may do anything, once per run.
     """
     from .compose import lanes_innermost, lanes_possible
 
     out = [None] * len(prepared)
-    setups = {}
+    setups, last, reused = {}, {}, set()
     for i, pr in enumerate(prepared):
         roles = _roles(pr.comp, pr.params)
         ctx = replace(pr.ctx, lanes=True)  # Context.zeros: placeholders, allocated once per chunk
         try:
-            signed = [_setup(role, block, p, ctx, signed=True) for role, block, p in roles]
+            signed = _lane_setups(roles, ctx, last, reused)
         except BlockRunError:
             try:  # a set-up that writes what Context.zeros gave it: as for a single run
                 signed = [_setup(role, block, p, pr.ctx, signed=True) for role, block, p in roles]
@@ -342,12 +344,15 @@ def run_lanes(prepared):
     chunks = [g[j:j + width(g)] for g in setups.values() for j in range(0, len(g), width(g))]
     # every chunk made ready first, then every loop: a loop streams its histories through the
     # caches, so the set-ups' Python objects and small arrays are touched while they are still
-    # there rather than after each loop (measured with /tmp/s/prof.py, interleaved with the commit before: set-up outside the loops 0.116-0.138 -> 0.097-0.099 ms a run of the benchmark plant)
+    # there rather than after each loop (the benchmark plant's set-up outside the loops: 0.12-0.14
+    # -> 0.10 ms a run)
     ready = []
     for group in chunks:
         if len(group) == 1:
             i, roles, states = group[0]
-            out[i] = _run_loaded(prepared[i], roles, [_materialized(st) for st in states])
+            # a state that other runs share (a reused set-up) is made again: this loop writes it
+            out[i] = _run_loaded(prepared[i], roles, [_setup(r, b, p, prepared[i].ctx) if id(st) in reused else
+                                                      _materialized(st) for (r, b, p), st in zip(roles, states)])
         else:
             chunk = _ready_chunk(prepared, group, out)
             if chunk is not None:
@@ -355,6 +360,41 @@ def run_lanes(prepared):
     for chunk in ready:
         _run_chunk(prepared, chunk, out)
     return out
+
+
+_CONTEXT_FIELDS = tuple(f.name for f in fields(Context) if f.name != "extra")
+
+
+def _lane_setups(roles, ctx, last, reused):
+    """[(state, signature)] of a run's blocks for an ensemble. A built-in block's set-up is a
+    function of its parameters and the context alone, so a run whose parameters and context
+    equal the previous run's in that role takes the same state (the chunk stacks copies of it;
+    ``reused`` collects the ids of such shared states): a sweep over plants sets its controller
+    up once, not once per run (about 20 of 100 us a run of the benchmark plant's set-up)."""
+    signed = []
+    for j, (role, block, params) in enumerate(roles):
+        before = last.get(j)
+        if before is not None and _same_setup(before, block, params, ctx):
+            reused.add(id(before[3][0]))
+            signed.append(before[3])
+            continue
+        done = _setup(role, block, params, ctx, signed=True)
+        if block.__module__.startswith("rths.blocks.builtin."):
+            last[j] = (block, params, ctx, done)
+        signed.append(done)
+    return signed
+
+
+def _same_setup(before, block, params, ctx):
+    block0, params0, ctx0, _ = before
+    if block0 is not block or not all(getattr(ctx0, f) == getattr(ctx, f) for f in _CONTEXT_FIELDS):
+        return False
+    if not (ctx0.extra is ctx.extra or (not ctx0.extra and not ctx.extra)):
+        return False
+    try:
+        return bool(params0 is params or params0 == params)
+    except Exception:  # noqa: BLE001 - parameters that do not compare (arrays inside): set up again
+        return False
 
 
 @dataclass
