@@ -2,6 +2,7 @@
 loop; their errors as config errors (file, line) or as rows naming the block."""
 
 import json
+import re
 import subprocess
 import sys
 import textwrap
@@ -374,3 +375,49 @@ def test_the_generated_loop_names_its_blocks_and_their_files():
     assert "plant servo_hydraulic, controller proposed, sensor white_noise" in src
     assert "sha256" in src and "@njit(cache=True)" in src and "def loop(" in src
     compile(src, "loop", "exec")
+
+
+def test_a_setups_state_is_checked_field_by_field_and_signed_by_what_lanes_must_share():
+    """state_signature: check_state's test (each wrong field named) and, for a good state, each
+    field's dtype and shape, record type and length, or number kind."""
+    from typing import NamedTuple
+
+    from rths.blocks.protocol import ControllerBlock, check_state, state_signature, zeros_placeholder
+
+    class Rec(NamedTuple):
+        a: float
+        b: float
+
+    class S(NamedTuple):
+        x: np.ndarray
+        n: int
+        g: float
+        r: Rec
+
+    class Block(ControllerBlock):
+        name = "probe"
+        State = S
+
+    good = S(np.zeros((2, 3)), 3, 0.5, Rec(1.0, 2))
+    sig = state_signature(Block, good)
+    assert sig == (("a", np.dtype(np.float64), (2, 3)), ("n", "i"), ("n", "f"), ("r", Rec.__qualname__, 2))
+    assert check_state(Block, good) is good
+    # numpy's scalars and int64 arrays are numbers and arrays too; a placeholder is not tested
+    assert state_signature(Block, S(np.zeros(4, np.int64), np.int64(3), np.float64(0.5), Rec(1, 2)))[:3] == \
+        (("a", np.dtype(np.int64), (4,)), ("n", "i"), ("n", "f"))
+    assert state_signature(Block, good._replace(x=zeros_placeholder((5,))))[0] == ("a", np.dtype(np.float64), (5,))
+    assert state_signature(Block, good._replace(x=np.zeros(3)))[0] != sig[0]  # another shape: another lane key
+    for bad, message in [
+        ((1, 2, 3, 4), "probe: setup returned tuple, expected its State"),
+        (good._replace(x=np.zeros(3, np.float32)), "field 'x': expected a C-contiguous float64 or int64 array, found float32"),
+        (good._replace(x=np.zeros((3, 4))[:, ::2]), "field 'x': expected a C-contiguous float64 or int64 array"),
+        (good._replace(r=Rec(1.0, "2")), "field 'r': a NamedTuple of numbers only"),
+        (good._replace(r=Rec(1.0, True)), "field 'r': a NamedTuple of numbers only"),
+        (good._replace(n="3"), "field 'n': expected an array, a number or a NamedTuple of numbers, found str"),
+        (good._replace(n=True), "field 'n': expected an array, a number or a NamedTuple of numbers, found bool"),
+        (good._replace(g=[0.5]), "found list"),
+    ]:
+        with pytest.raises(TypeError, match=re.escape(message)):
+            state_signature(Block, bad)
+        with pytest.raises(TypeError, match=re.escape(message)):
+            check_state(Block, bad)

@@ -245,7 +245,8 @@ def state_signature(block, state) -> tuple:
                                     f"int64 array, found {value.dtype}")
             sig.append(("a", dtype, value.shape))
         elif isinstance(value, tuple) and hasattr(value, "_fields"):
-            if not all(isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) for v in value):
+            if not all(type(v) is float for v in value) and not all(  # floats: the usual record, told fast
+                    isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) for v in value):
                 raise TypeError(f"block {block.name}: state field {name!r}: a NamedTuple of numbers only")
             sig.append(("r", kind.__qualname__, len(value)))
         elif not isinstance(value, (int, float, np.integer, np.floating)) or isinstance(value, bool):
