@@ -518,10 +518,11 @@ def _fresh_fields(blocks, lane_states, lanes_of):
 
 
 def _shared_desired(comp, ds):
-    """The chunk's (M, N) desired displacements as one read-only-by-use view of a single array
-    (every row the same memory, stride 0) when every lane tracks that same array and no block
-    of the loop writes d (no substructure, no sensor's A/D of d, a controller that reads the
-    loop's own tick-major copy): the copy of d per lane saved (about 2% of a run); else None."""
+    """The chunk's (M, N) desired displacements as a view of a single array, every row the same
+    memory (stride 0), when every lane tracks that same array and nothing in the loop writes d
+    (no substructure, no sensor's A/D of d, and a controller that reads the loop's tick-major
+    copy d_t): no copy of d per lane (about 2% of a run); else None. The view is writeable only
+    because numba compiles the loop for writeable arrays; the loop never writes it."""
     from .compose import lanes_innermost, writes_desired
 
     first = ds[0]
