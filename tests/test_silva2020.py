@@ -305,23 +305,28 @@ def test_benchmark_compositions_in_lanes_equal_their_single_loops(rng):
 
 
 def test_the_vectorised_plant_lanes_equal_single_runs_with_saturation_and_mixed_substeps(rng):
-    """Ten lanes (a full block and a padded one), the force saturated, and runs whose own
-    ``silva2020.substeps`` differ in one chunk (that block takes the scalar path): bit for bit."""
+    """Eighteen lanes, the force saturated: a full block with a lane that has its own
+    ``silva2020.substeps`` (the scalar path), a full block whose lanes share theirs (the block's
+    kernel alone, silva2020_block_step) with a lane that leaves the stroke, and a padded block
+    with another lane of its own sub-steps: bit for bit."""
     from rths.blocks.run import run_lanes
     from rths.simulate import prepare_tracking
 
     d = 0.012 * np.sin(2 * np.pi * 3.0 * np.arange(1500) / FS)  # beyond 8900 N / k_e: saturates
     prepared = []
-    for i in range(10):
+    for i in range(18):
         sil = {"k_e": float(1.19e6 + 5e4 * rng.standard_normal()), "b1": float(425 + 3.3 * rng.standard_normal())}
-        if i in (3, 9):  # in each block, one lane with its own sub-steps
+        if i in (3, 17):  # in the first block and the last, one lane with its own sub-steps
             sil["substeps"] = 3
-        prepared.append(prepare_tracking(d, FS, NoneController(type="none"), PlantParams(model="silva2020", silva2020=sil), 2))
-    for pr, loop in zip(prepared, run_lanes(prepared)):
+        plant = PlantParams(model="silva2020", silva2020=sil, stroke_limit=0.004 if i == 12 else 1.0)
+        prepared.append(prepare_tracking(d, FS, NoneController(type="none"), plant, 2))
+    out = run_lanes(prepared)
+    assert [loop.lanes for loop in out] == [8] * 16 + [2, 2]  # lane calls, not each run alone
+    for i, (pr, loop) in enumerate(zip(prepared, out)):
         alone, lane = pr.run(), pr.finish(loop)
-        assert loop.lanes > 1  # a lane call (8 lanes and 2), not each run alone
-        assert alone.status == lane.status == "ok"
-        assert np.max(np.abs(alone.force)) >= 8899.0  # saturated
+        assert alone.status == lane.status == ("diverged" if i == 12 else "ok")
+        assert alone.n_ticks == lane.n_ticks and (i == 12) == (lane.n_ticks < len(d))
+        assert i == 12 or np.max(np.abs(alone.force)) >= 8899.0  # saturated (the stopped lane before it)
         for name in ("dc", "dm", "force"):
             np.testing.assert_array_equal(getattr(lane, name), getattr(alone, name), err_msg=name)
 

@@ -9,7 +9,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..kernels.silva2020 import LANE_WORK, Silva2020Consts, silva2020_tick, silva2020_tick_lanes, specimen_force
+from ..kernels.silva2020 import (FULL_BLOCK, LANE_WORK, Silva2020Consts, silva2020_block_step, silva2020_lanes_start,
+                                 silva2020_tick, silva2020_tick_lanes, specimen_force)
 from ...plant import PlantParams
 from ..protocol import PlantBlock
 
@@ -55,8 +56,14 @@ class Silva2020Block(PlantBlock):
     @staticmethod
     def step_lanes(s, k, dc, alive):
         # an ensemble: every field holds all lanes (n_sub and h one per lane: silva2020.substeps
-        # may differ between the runs of a chunk)
-        silva2020_tick_lanes(s.x, s.P, dc, alive, s.n_sub, s.h, s.work, k == 0)
+        # may differ between the runs of a chunk); one full block of lanes that share them, the
+        # usual chunk, takes the block's kernel alone, as said on the first tick
+        if k == 0:
+            silva2020_lanes_start(s.x, s.P, dc, s.n_sub, s.h, s.work)
+        if s.work[0, FULL_BLOCK] != 0.0:
+            silva2020_block_step(s.x, dc, alive, s.work[0], s.n_sub[0], s.h[0])
+        else:
+            silva2020_tick_lanes(s.x, s.P, dc, alive, s.n_sub, s.h, s.work, k == 0)
 
 
 BLOCKS = {b.name: b for b in (Silva2020Block,)}

@@ -63,8 +63,13 @@ def silva2020_tick(xv, xvd, F, x, v, u, n_sub, h, P):
 _N_STATE, _N_CONSTS = 5, 10
 if Silva2020Consts._fields != ("gain", "a1b0", "a2", "b1", "b2", "a3", "m_e", "c_e", "k_e", "f_max"):
     raise ImportError("Silva2020Consts changed its fields: update _rk4_block (rows by position)")
-LANE_WORK = lane_work(_N_STATE, _N_CONSTS)
-"""Values of a work row of :func:`silva2020_tick_lanes`."""
+FULL_BLOCK = lane_work(_N_STATE, _N_CONSTS)
+"""Where a lane call's first work row says whether its lanes take :func:`silva2020_block_step`
+(1.0) or :func:`silva2020_tick_lanes` (0.0): decided once, on the first tick
+(:func:`silva2020_lanes_start`)."""
+LANE_WORK = FULL_BLOCK + LANE_BLOCK
+"""Values of a work row of :func:`silva2020_tick_lanes` (the block's rows, then the flag's, padded
+to a whole row)."""
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -137,6 +142,30 @@ def silva2020_tick_lanes(X, P, dc, alive, n_sub, h, W, first):
                     Silva2020Consts(P[m, 0], P[m, 1], P[m, 2], P[m, 3], P[m, 4], P[m, 5], P[m, 6], P[m, 7],
                                     P[m, 8], P[m, 9]))
 
+
+
+@njit(cache=True, inline="always")
+def silva2020_lanes_start(X, P, dc, n_sub, h, W):
+    """On a lane call's first tick: whether its lanes are one full block sharing their sub-steps,
+    into ``W[0, FULL_BLOCK]``; if they are, their states and constants into the block's row.
+    Checked once rather than at every tick, that case then takes :func:`silva2020_block_step`."""
+    full = X.shape[0] == LANE_BLOCK and _shared_substeps(n_sub, h, 0, LANE_BLOCK)
+    W[0, FULL_BLOCK] = 1.0 if full else 0.0
+    if full:
+        block_in(W[0], X, P, dc, 0, LANE_BLOCK, True)
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def silva2020_block_step(X, dc, alive, Wb, n_sub, h):
+    """:func:`silva2020_tick_lanes` for one full block whose lanes share ``n_sub`` and ``h`` (scalars
+    here), after :func:`silva2020_lanes_start`: the commands in, the RK4 sub-steps, the states out.
+    The same arithmetic; four arrays a call instead of seven, and no check at each tick (the
+    benchmark plant's loop 0.839 -> 0.808 ms a run, measured on a hand-edited loop)."""
+    for j in range(LANE_BLOCK):
+        Wb[(_N_STATE + _N_CONSTS) * LANE_BLOCK + j] = dc[j]
+    for _ in range(n_sub):
+        _rk4_block(Wb, h)
+    block_out(Wb, X, alive, 0, LANE_BLOCK)
 
 @njit(cache=True, inline="always")
 def _shared_substeps(n_sub, h, base, n):
