@@ -184,6 +184,9 @@ def test_the_composed_loops_run_as_plain_python_too_and_give_the_same_numbers(tm
         d = 0.005 * np.sin(2 * np.pi * 2 * np.arange(400) / 1024)
         prep = [prepare_tracking(d, 1024.0, ProposedController(type="proposed", kp=kp), PlantParams(), 2)
                 for kp in (1.0, 2.0)]
+        # and a full block of the benchmark plant (its block kernel, told on the first tick)
+        prep += [prepare_tracking(d, 1024.0, ProposedController(type="proposed", kp=1.0 + 0.25 * i),
+                                  PlantParams(model="silva2020"), 2) for i in range(8)]
         single = [p.run().dm.tolist() for p in prep]
         lanes = [p.finish(r).dm.tolist() for p, r in zip(prep, run_lanes(prep))]
         print(json.dumps({"single": single, "lanes": lanes}))
@@ -194,6 +197,7 @@ def test_the_composed_loops_run_as_plain_python_too_and_give_the_same_numbers(tm
         out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, check=True)
         runs[jit] = __import__("json").loads(out.stdout.strip().splitlines()[-1])
     assert runs["0"]["single"] == runs["1"]["single"] == runs["0"]["lanes"] == runs["1"]["lanes"]
+    assert len(runs["0"]["lanes"]) == 10
 
 
 def test_every_builtin_composition_compiles_its_lane_loop():
