@@ -320,7 +320,7 @@ def _time_ensemble(prepared, spec, plant, c_consts, chunk, repeats):
     """Best-of-``repeats`` wall times of ``prepared`` in ensemble mode (batches of ``chunk``), one
     run at a time, and through the C yardstick (its loop per run, for the first run's plant,
     times the runs), interleaved; and whether every lane's d^m equals its single run's."""
-    from rths.blocks.run import run_lanes
+    from rths.blocks.ensemble import run_lanes
 
     runs = len(prepared)
     run_lanes(prepared[:chunk])  # compile / load
@@ -358,9 +358,9 @@ def _time_ensemble(prepared, spec, plant, c_consts, chunk, repeats):
 def ensemble_benchmark(runs=ENSEMBLE_RUNS, duration_s=ENSEMBLE_S, chunk=64, repeats=3):
     """Throughput of ``runs`` perturbed runs (the ``proposed`` controller on the servo plant, moving
     mass and damper current drawn per run, a 20 s chirp) in ensemble mode (batches of ``chunk``
-    runs, as the runner sends them; ``rths.blocks.run.LANES`` lanes a call) against the single-run loop and the single-run C yardstick, per core (one process);
+    runs, as the runner sends them; ``rths.blocks.ensemble.LANES`` lanes a call) against the single-run loop and the single-run C yardstick, per core (one process);
     best of ``repeats`` each, interleaved. Every lane's d^m must equal its single run's."""
-    from rths.blocks.run import LANES
+    from rths.blocks.ensemble import LANES
     from rths.controllers import ProposedController
     from rths.plant import PlantParams, plant_consts
     from rths.signals import ChirpSignal

@@ -10,7 +10,7 @@ import textwrap
 import numpy as np
 import pandas as pd
 
-from rths.blocks.run import run_lanes
+from rths.blocks.ensemble import run_lanes
 from rths.controllers import AemAcController, ProposedController
 from rths.plant import PlantParams
 from rths.signals import ChirpSignal
@@ -177,7 +177,7 @@ def test_the_composed_loops_run_as_plain_python_too_and_give_the_same_numbers(tm
     script = textwrap.dedent("""
         import json, sys
         import numpy as np
-        from rths.blocks.run import run_lanes
+        from rths.blocks.ensemble import run_lanes
         from rths.controllers import ProposedController
         from rths.plant import PlantParams
         from rths.simulate import prepare_tracking
@@ -203,7 +203,7 @@ def test_the_composed_loops_run_as_plain_python_too_and_give_the_same_numbers(tm
 def test_every_builtin_composition_compiles_its_lane_loop():
     # a lane loop that does not compile falls back to single runs with the same numbers, which
     # no bit-for-bit test can see: check that the built-ins never take that path
-    import rths.blocks.run as run
+    import rths.blocks.ensemble as ensemble
     from rths.controllers import AtsController, ImController, KfAdcController, NoneController, PeController
 
     specs = [NoneController(type="none"), ImController(type="im"), PeController(type="pe", delay_ms=20.0),
@@ -216,7 +216,7 @@ def test_every_builtin_composition_compiles_its_lane_loop():
             for pr, loop in zip(prepared, run_lanes(prepared)):
                 assert loop.lanes == 2, (spec.type, plant.model)  # not run alone after a failure
                 np.testing.assert_array_equal(pr.finish(loop).dm, pr.run().dm)
-    assert not run.NO_LANES
+    assert not ensemble.NO_LANES
 
 
 def test_a_lane_loop_that_does_not_compile_is_tried_once_and_said(monkeypatch):
@@ -224,9 +224,9 @@ def test_a_lane_loop_that_does_not_compile_is_tried_once_and_said(monkeypatch):
 
     from numba.core.errors import TypingError
 
-    import rths.blocks.run as run
+    import rths.blocks.ensemble as ensemble
 
-    calls, compiled = [], run.composed_loop
+    calls, compiled = [], ensemble.composed_loop
 
     def broken(comp, lanes=False, variant=None):  # the lane loop alone does not compile
         if not lanes:
@@ -234,14 +234,14 @@ def test_a_lane_loop_that_does_not_compile_is_tried_once_and_said(monkeypatch):
         calls.append(comp)
         raise TypingError("Failed in nopython mode pipeline (step: nopython frontend)")
 
-    monkeypatch.setattr(run, "composed_loop", broken)
-    monkeypatch.setattr(run, "NO_LANES", {})
+    monkeypatch.setattr(ensemble, "composed_loop", broken)
+    monkeypatch.setattr(ensemble, "NO_LANES", {})
     prepared = _prepared([ProposedController(type="proposed", kp=1.0 + i) for i in range(12)], [PlantParams()] * 12,
                          seconds=0.2)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         out = run_lanes(prepared)  # two chunks: 8 + 4 lanes
-    assert len(calls) == 1 and len(run.NO_LANES) == 1
+    assert len(calls) == 1 and len(ensemble.NO_LANES) == 1
     assert [str(w.message) for w in caught if "ensemble mode off" in str(w.message)] == [
         "ensemble mode off for plant servo_hydraulic, controller proposed: its lane loop does not compile "
         "(Failed in nopython mode pipeline (step: nopython frontend)); its runs go one at a time (the same numbers)"]
@@ -300,12 +300,12 @@ def test_no_builtin_block_reads_memory_it_has_not_written(monkeypatch):
     """Context.history's memory is not zeroed in an ensemble: with every fresh arena full of NaN
     and nothing reused, every built-in controller on every built-in plant, a diverging lane
     among them, must give its single run's result in every field."""
-    import rths.blocks.run as run
+    import rths.blocks.ensemble as ensemble
     from rths.controllers import AtsController, ImController, KfAdcController, NoneController, PeController
 
-    monkeypatch.setattr(run, "_POOL", [])
-    monkeypatch.setattr(run, "_fresh_memory", lambda n: np.full(n, np.nan))
-    monkeypatch.setattr(run, "ARENA_POOL_BYTES", 0)
+    monkeypatch.setattr(ensemble, "_POOL", [])
+    monkeypatch.setattr(ensemble, "_fresh_memory", lambda n: np.full(n, np.nan))
+    monkeypatch.setattr(ensemble, "ARENA_POOL_BYTES", 0)
     specs = [NoneController(type="none"), ImController(type="im"), PeController(type="pe", delay_ms=20.0),
              KfAdcController(type="kf_adc", theta0=[2.0, -1.5, 0.8, -0.3]), AemAcController(type="aem_ac"),
              AemAcController(type="aem_ac", regressor="causal"), ProposedController(type="proposed"),
@@ -331,22 +331,22 @@ def test_no_builtin_block_reads_memory_it_has_not_written(monkeypatch):
 
 
 def test_an_arena_is_reused_only_when_nothing_refers_to_it(monkeypatch):
-    import rths.blocks.run as run
+    import rths.blocks.ensemble as ensemble
 
-    monkeypatch.setattr(run, "_POOL", [])
-    a, b = run._arena([(2, 3), (4,)], [False, True])
-    assert not b.any() and len(run._POOL) == 1
+    monkeypatch.setattr(ensemble, "_POOL", [])
+    a, b = ensemble._arena([(2, 3), (4,)], [False, True])
+    assert not b.any() and len(ensemble._POOL) == 1
     a[:] = 7.0
-    c, d = run._arena([(2, 3), (4,)], [False, True])  # a and b are alive: fresh memory
-    assert len(run._POOL) == 2 and not np.shares_memory(a, c)
-    first = run._POOL[0].ctypes.data  # its address (a reference would keep it in use)
+    c, d = ensemble._arena([(2, 3), (4,)], [False, True])  # a and b are alive: fresh memory
+    assert len(ensemble._POOL) == 2 and not np.shares_memory(a, c)
+    first = ensemble._POOL[0].ctypes.data  # its address (a reference would keep it in use)
     del a, b
-    e, f = run._arena([(2, 3), (4,)], [False, True])  # the first arena is free again
+    e, f = ensemble._arena([(2, 3), (4,)], [False, True])  # the first arena is free again
     assert e.ctypes.data == first and (e == 7.0).all() and not f.any()  # history memory kept, zeros zeroed
     assert not np.shares_memory(e, c)
-    monkeypatch.setattr(run, "ARENA_POOL_BYTES", 0)
-    run._arena([(5,)], [True])
-    assert len(run._POOL) <= 2  # the pool does not grow beyond its bytes
+    monkeypatch.setattr(ensemble, "ARENA_POOL_BYTES", 0)
+    ensemble._arena([(5,)], [True])
+    assert len(ensemble._POOL) <= 2  # the pool does not grow beyond its bytes
 
 
 def test_the_additive_error_lanes_step_equals_each_runs_own_step_in_a_mixed_block(monkeypatch):
@@ -355,21 +355,21 @@ def test_the_additive_error_lanes_step_equals_each_runs_own_step_in_a_mixed_bloc
     initial covariance, with a lane that diverges, gives every run its single run's numbers;
     so does a block whose lanes share L and the mode, which takes the step generated for its
     sizes (aem_lanes.step_source)."""
-    import rths.blocks.run as run
+    import rths.blocks.ensemble as ensemble
     from rths.blocks.builtin.controllers import AemState
     from rths.blocks.kernels import LANE_BLOCK, aem_lanes
     from rths.controllers import REGRESSOR_AHEAD, REGRESSOR_CAUSAL
 
     assert (aem_lanes.CAUSAL, aem_lanes.AHEAD) == (REGRESSOR_CAUSAL, REGRESSOR_AHEAD)
     assert aem_lanes.FIELDS == AemState._fields
-    variants, composed = [], run.composed_loop
+    variants, composed = [], ensemble.composed_loop
 
     def spy(comp, lanes=False, variant=None):
         if lanes:
             variants.append(variant)
         return composed(comp, lanes, variant)
 
-    monkeypatch.setattr(run, "composed_loop", spy)
+    monkeypatch.setattr(ensemble, "composed_loop", spy)
     specs = [AemAcController(type="aem_ac"), AemAcController(type="aem_ac", regressor="causal"),
              AemAcController(type="aem_ac", spacing=3), AemAcController(type="aem_ac", regressor="causal", spacing=2,
                                                                          P0=10.0)]
@@ -435,7 +435,8 @@ def _stacked_controller(prepared):
     """The controller state of ``prepared`` stacked as an ensemble stacks it."""
     from dataclasses import replace
 
-    from rths.blocks.run import _roles, _setup, _stack
+    from rths.blocks.ensemble import _stack
+    from rths.blocks.run import _roles, _setup
 
     states = []
     for pr in prepared:

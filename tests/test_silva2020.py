@@ -278,7 +278,7 @@ def test_band_limited_noise_rms_over_a_long_run():
 def test_benchmark_compositions_in_lanes_equal_their_single_loops(rng):
     """Each controller on perturbed benchmark plants, with the noise and the converters, as an
     ensemble (lanes) and run by run: bit for bit."""
-    from rths.blocks.run import run_lanes
+    from rths.blocks.ensemble import run_lanes
     from rths.controllers import AemAcController, AtsController, ImController, KfAdcController, PeController
     from rths.vrths import prepare_vrths
 
@@ -309,7 +309,7 @@ def test_the_vectorised_plant_lanes_equal_single_runs_with_saturation_and_mixed_
     ``silva2020.substeps`` (the scalar path), a full block whose lanes share theirs (the block's
     kernel alone, silva2020_block_step) with a lane that leaves the stroke, and a padded block
     with another lane of its own sub-steps: bit for bit."""
-    from rths.blocks.run import run_lanes
+    from rths.blocks.ensemble import run_lanes
     from rths.simulate import prepare_tracking
 
     d = 0.012 * np.sin(2 * np.pi * 3.0 * np.arange(1500) / FS)  # beyond 8900 N / k_e: saturates

@@ -178,11 +178,11 @@ ENSEMBLE = os.environ.get("RTHS_ENSEMBLE", "1") != "0"
 
 def execute_runs(runs, base_dir: str, histories_dir: str | None) -> list:
     """The rows of a batch of runs: those that can run in lock-step as an ensemble do
-    (:func:`rths.blocks.run.run_lanes`), the others alone; every run's row as
+    (:func:`rths.blocks.ensemble.run_lanes`), the others alone; every run's row as
     :func:`execute_run` gives it (``wall_s`` is the run's share of the batch)."""
     if not ENSEMBLE or len(runs) < 2:
         return [execute_run(run, base_dir, histories_dir) for run in runs]
-    from ..blocks.run import run_lanes
+    from ..blocks.ensemble import run_lanes
 
     t0 = perf_counter()
     rows = [_new_row(run) for run in runs]
