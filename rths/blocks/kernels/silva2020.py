@@ -122,14 +122,11 @@ def silva2020_tick_lanes(X, P, dc, alive, n_sub, h, W, first):
     X : (M, 5) states, overwritten; P : (M, 10) the lanes' Silva2020Consts; dc, alive : (M,);
     n_sub, h : (M,) each lane's sub-steps and their length (``silva2020.substeps`` may differ
     between the runs of a chunk: a block whose lanes differ takes :func:`silva2020_tick` lane by
-    lane); W : (M, LANE_WORK) work (block b uses row b); first : the run's first tick.
+    lane); W : (M, LANE_WORK) work (block b uses row b); first : the run's first tick. (One full
+    block whose lanes share their sub-steps, the lane loop's usual chunk, takes
+    :func:`silva2020_block_step` instead: the block's ``step_lanes`` says which on the first tick.)
     """
     M = X.shape[0]
-    if M == LANE_BLOCK and _shared_substeps(n_sub, h, 0, LANE_BLOCK):
-        # one full block, the lane loop's usual chunk: its sizes known when compiled (the same
-        # arithmetic; measured 18.9 -> 15.3 ns a lane and tick)
-        _block_tick(W[0], X, P, dc, alive, 0, LANE_BLOCK, n_sub[0], h[0], first)
-        return
     for base in range(0, M, LANE_BLOCK):
         n = min(LANE_BLOCK, M - base)
         if _shared_substeps(n_sub, h, base, n):
