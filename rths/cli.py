@@ -22,7 +22,14 @@ app = typer.Typer(add_completion=False, no_args_is_help=True,
 
 ConfigArg = Annotated[Path, typer.Argument(help="study config (YAML), or example:NAME (rths examples)",
                                            show_default=False)]
-SetOpt = Annotated[Optional[list[str]], typer.Option("--set", help="override a config value: dotted.key=value (repeatable)")]
+SetOpt = Annotated[Optional[list[str]], typer.Option(
+    "--set", help="override a config value: dotted.key=value (repeatable); in a file with studies:, "
+                  "NAME.dotted.key=value sets study NAME's only")]
+StudyOpt = Annotated[Optional[list[str]], typer.Option(
+    "--study", help="only this study of the file, and the studies it reads from (repeatable)")]
+OnlyOpt = Annotated[Optional[list[str]], typer.Option(
+    "--only", help="keep only these entries of a mapping: KEY=NAME[,NAME...], e.g. controllers=im,proposed "
+                   "or NAME.vrths.records=el_centro (repeatable)")]
 
 
 def _fmt(v, digits=3):
@@ -34,11 +41,15 @@ def _fmt(v, digits=3):
         return str(v)
 
 
+FLOOR1_COLUMNS = ("j4_nrms_floor1_pct", "j5_peak_floor1_pct", "j7_peak_floor1_pct")
+
+
 def _summary(df, axes, console):
     table = Table(title="indicators", show_lines=False)
     # the floor-1 global indicators when the study has vRTHS runs
-    globals_ = [c for c in ("j4_nrms_floor1_pct", "j7_peak_floor1_pct") if c in df.columns]
-    heads = {"j4_nrms_floor1_pct": "J4 [%]", "j7_peak_floor1_pct": "J7 [%]"}
+    # (the floor-1 peak is J7 in the seed profile, J5 in the benchmark's silva2020 profile)
+    globals_ = [c for c in FLOOR1_COLUMNS if c in df.columns and (c != "j5_peak_floor1_pct" or df[c].notna().any())]
+    heads = {"j4_nrms_floor1_pct": "J4 [%]", "j5_peak_floor1_pct": "J5 [%]", "j7_peak_floor1_pct": "J7 [%]"}
     for col in ["signal", "controller", *axes, "status", "J1 [ms]", "J2 [%]", "J3 [%]", *[heads[c] for c in globals_]]:
         table.add_column(escape(col), justify="right" if col.startswith("J") else "left", no_wrap=True)
     for _, r in df.iterrows():
@@ -54,6 +65,8 @@ def run(
     out: Annotated[Path, typer.Option("--out", help="results root; the study writes DIR/<study>/")] = Path("results"),
     jobs: Annotated[int, typer.Option("--jobs", "-j", min=1, help="worker processes (spawn)")] = 1,
     set_: SetOpt = None,
+    study_: StudyOpt = None,
+    only_: OnlyOpt = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar or summary")] = False,
     executor: Annotated[str, typer.Option("--executor", help="auto | serial | processes | dask")] = "auto",
     scheduler: Annotated[Optional[str], typer.Option("--scheduler", help="Dask scheduler address")] = None,
@@ -67,7 +80,9 @@ def run(
     The last line of each study counts reused, computed, recomputed (stale) and failed runs.
 
     A file with several studies (``studies:``) runs them in order, so that a study can use an
-    earlier one's results (``{from: study:NAME}``).
+    earlier one's results (``{from: study:NAME}``); ``--study NAME`` runs that one (and the ones
+    it reads from), ``--set NAME.key=value`` sets its value only, ``--only KEY=NAME,...`` keeps
+    only those entries of a mapping (README, "Config reference").
     """
     if executor not in ("auto", "serial", "processes", "dask"):
         typer.echo(f"--executor: expected auto, serial, processes or dask, found {executor!r}", err=True)
@@ -79,7 +94,7 @@ def run(
         typer.echo("--executor dask: give --scheduler ADDRESS or --local-workers N, not both", err=True)
         raise typer.Exit(code=2)
     exec_opts = {"executor": executor, "scheduler": scheduler, "local_workers": local_workers, "fresh": fresh}
-    studies = _load(config, set_, out)
+    studies = _load(config, set_, out, studies=study_, cuts=only_)
     if _AS_COMMAND:  # before any kernel is imported; a library caller keeps its engine
         from .run.engine import choose_engine
 
@@ -92,9 +107,9 @@ def run(
         pool = process_pool(jobs)  # one pool for every study of the file: its start-up is paid once
         exec_opts = dict(exec_opts, executor="processes", pool=pool)
     try:
-        for i, study in enumerate(studies):
+        for study in studies:
             if study.deferred:  # its references to earlier studies can be read now
-                study = _load(config, set_, out, only=i)[0]
+                study = _load(config, set_, out, only=study.index, studies=study_, cuts=only_)[0]
             if study.kind == "identify":
                 _identify(study, out, quiet)
             elif study.kind == "tune":
@@ -173,7 +188,8 @@ def _run_one(study, out, jobs, quiet, exec_opts=None):
 def _grouped(summary, axes, console):
     table = Table(title="mean (standard deviation) over signals and records, ok runs")
     metrics = [("j1_delay_ms", "J1 [ms]", 2), ("j2_nrms_pct", "J2 [%]", 3), ("j3_peak_pct", "J3 [%]", 3),
-               ("j4_nrms_floor1_pct", "J4 [%]", 3), ("j7_peak_floor1_pct", "J7 [%]", 3)]
+               ("j4_nrms_floor1_pct", "J4 [%]", 3), ("j5_peak_floor1_pct", "J5 [%]", 3),
+               ("j7_peak_floor1_pct", "J7 [%]", 3)]
     metrics = [m for m in metrics if f"{m[0]}_mean" in summary.columns]
     for col in ["controller", *axes, "ok", *[m[1] for m in metrics]]:
         table.add_column(escape(col), justify="right" if col.startswith("J") else "left", no_wrap=True)
@@ -231,13 +247,15 @@ def identify(
     config: ConfigArg,
     out: Annotated[Path, typer.Option("--out", help="results root; the study writes DIR/<study>/")] = Path("results"),
     set_: SetOpt = None,
+    study_: Annotated[Optional[str], typer.Option(
+        "--study", help="the identification study of a multi-study file")] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no summary")] = False,
 ):
     """Identify the plant: nominal models of order 1-4, the 2 Hz delay, x0 and KF-ADC theta0."""
-    studies = _load(config, set_, out)
+    studies = _load(config, set_, out, studies=[study_] if study_ else None)
     if len(studies) != 1:
         typer.echo(f"{config}: expected one identification study, found {len(studies)} studies "
-                   f"(use `rths run` for a multi-study file)", err=True)
+                   f"(name one with --study NAME, or use `rths run` for a multi-study file)", err=True)
         raise typer.Exit(code=2)
     study = studies[0]
     if study.kind != "identify":
@@ -248,9 +266,9 @@ def identify(
 
 
 @app.command()
-def validate(config: ConfigArg, set_: SetOpt = None):
+def validate(config: ConfigArg, set_: SetOpt = None, study_: StudyOpt = None, only_: OnlyOpt = None):
     """Check a config and list the runs it expands to; runs nothing."""
-    for study in _load(config, set_):
+    for study in _load(config, set_, studies=study_, cuts=only_, verb="validating"):
         _validate_one(config, study)
 
 

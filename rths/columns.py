@@ -3,3 +3,5 @@
 INDICATOR_COLUMNS = ["j1_delay_ms", "j2_nrms_pct", "j3_peak_pct", "ate_max_mm", "ate_mean_mm"]
 # timings: measurements of an execution, the only columns that differ between identical runs
 MEASUREMENT_COLUMNS = ("wall_s", "kernel_s", "indicators_s")
+# a run that reached the actuator's capacity (plant.capacity): the limit and the value that reached it
+CAPACITY_COLUMNS = ("capacity_limit", "capacity_value")

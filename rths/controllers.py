@@ -7,13 +7,15 @@
 * ``aem_ac``: IM + additive-error-model term, FIR parameters by Kalman filter (spec 3.2-3.3);
 * ``proposed``: AEM-AC + PI on xi = d - d^m added to the command (spec 3.4);
 * ``pe``, ``kf_adc``: the comparison methods (spec 3.5, 3.6);
-* ``ats``: the adaptive time series compensator (Chae et al. 2013).
+* ``ats``: the adaptive time series compensator (Chae et al. 2013);
+* ``lead_pi``: the RTHS benchmark's sample controller, a phase lead on d and a PI on the error
+  (Silva et al. 2020).
 """
 
 from typing import Annotated, Literal, NamedTuple, Optional, Union
 
 import numpy as np
-from pydantic import BaseModel, Field, model_validator
+from pydantic import BaseModel, Field, field_validator, model_validator
 
 from .blocks.user import UserBlockSpec
 from .model_base import STRICT_MODEL
@@ -118,14 +120,25 @@ class AtsController(_Frozen):
     fitted by least squares of the command on the measured displacement and its two derivatives
     over a moving window (both low-pass filtered), every SN samples once |d| exceeds a threshold,
     bounded and rate-limited. Defaults: the public set-up script (ATS_setup.m), its SN = 16 at
-    1024 Hz kept as a time (16/1024 s; 64 samples at 4096 Hz)."""
+    1024 Hz kept as a time (16/1024 s; 64 samples at 4096 Hz).
+
+    ``implementation``: ``chae2013`` (the paper: a fit every SN ticks over the last Nl rows, the
+    current one included, mrc a rate per second, triggered by |d|) or ``openfresco`` (OpenFresco's
+    Simulink block, HybridControllerD2D2.slx: a fit every tick over every SN-th of the Nl rows
+    before the current one, mrc a step per tick, triggered by the filtered |d^m|, a non-finite
+    fit replaced by the initial coefficients)."""
 
     type: Literal["ats"]
+    implementation: Literal["chae2013", "openfresco"] = Field(
+        "chae2013", description="chae2013: the paper's update (every SN ticks, the last Nl rows, mrc per second, "
+                                "trigger on |d|); openfresco: OpenFresco's Simulink block (every tick, rows "
+                                "k-Nl, k-Nl+SN, ... < k, mrc per tick, trigger on the filtered |d^m|)")
     window_s: float = Field(1.0, gt=0, description="tl, the moving window [s] (Nl = floor(tl f_s) samples)")
     update_interval_s: float = Field(
         0.015625, gt=0, description="SN / f_s, the time between updates [s]: SN = round(update_interval_s f_s) "
                                     "(the script's SN = 16 at 1024 Hz)")
-    threshold_m: float = Field(0.000254, ge=0, description="updates start once |d| exceeds this [m] (0.01 in)")
+    threshold_m: float = Field(0.000254, ge=0, description="updates start once |d| (openfresco: the filtered "
+                                                           "|d^m|) exceeds this [m] (0.01 in)")
     a0: float = Field(1.0, description="initial a0 [-]")
     a1: float = Field(0.020, description="initial a1 [s] (about the expected delay)")
     a2: Optional[float] = Field(None, description="initial a2 [s^2]; default a1^2 / 2")
@@ -133,8 +146,9 @@ class AtsController(_Frozen):
     a1_range: tuple[float, float] = Field((0.0, 0.08), description="bounds of a1 [s]")
     a2_range: tuple[float, float] = Field((0.0, 0.0032), description="bounds of a2 [s^2]")
     mrc: tuple[float, float, float] = Field(
-        (2.0, 0.05, 0.001), description="maximum rate of change of (a0, a1, a2) per second: an update moves "
-                                        "a_i by at most mrc_i SN / f_s")
+        (2.0, 0.05, 0.001), description="maximum rate of change of (a0, a1, a2): chae2013, per second (an "
+                                        "update moves a_i by at most mrc_i SN / f_s); openfresco, per tick (by "
+                                        "at most mrc_i)")
     filter_order: int = Field(6, ge=1, le=10, description="Butterworth low-pass order (identification signals)")
     filter_cutoff_hz: float = Field(20.0, gt=0, description="its cut-off [Hz] (analog design, ZOH-discretised)")
 
@@ -154,9 +168,62 @@ class AtsController(_Frozen):
         return (self.a0, self.a1, self.a2 if self.a2 is not None else 0.5 * self.a1 ** 2)
 
 
+class LeadPiConverters(_Frozen):
+    """The two converters inside the benchmark's sample controller: the D/A of the lead's output
+    (rounded to the nearest multiple of ``quantum``, halves away from zero, then saturated at
+    +/- ``saturation``) and the A/D of the tracking error (saturated, then rounded)."""
+
+    saturation: Optional[float] = Field(3.8, gt=0, description="saturation +/- [m]; null: none")
+    quantum: Optional[float] = Field(2.0 ** -18, gt=0, description="quantisation step [m]; null: none")
+
+
+def _first_order(v):
+    if len(v) != 2:
+        raise ValueError(f"expected a first-order s-polynomial, 2 coefficients [c1, c0] (highest power first), "
+                         f"found {len(v)}: {list(v)}")
+    return v
+
+
+class LeadPiController(_Frozen):
+    """The RTHS benchmark's sample controller (Silva et al. 2020, controller_model.slx and
+    F2_controller_PI.m): a phase lead G_T(s) on the desired displacement d, its output y_p, and a
+    PI on the error e = y_p - d^m: d^c = kp e + ki integral(e). Both are discretised by Tustin (no
+    prewarping) at the loop rate and realised as discrete state space with direct feedthrough.
+    ``converters``: the D/A of y_p and the A/D of e inside the controller (the A/D of d and the
+    D/A of the command are the ``converter`` sensor's). Defaults: the benchmark's."""
+
+    type: Literal["lead_pi"]
+    lead_numerator: list[float] = Field(
+        [50.8316, 8570.40], description="numerator of the lead G_T(s), [n1, n0] (highest power first)")
+    lead_denominator: list[float] = Field(
+        [1.0, 8570.40], description="denominator of the lead G_T(s), [d1, d0]: d1 != 0, pole -d0/d1 < 0")
+    kp: float = Field(2.0, description="proportional gain K_p [-]")
+    ki: float = Field(95.0, description="integral gain K_i [1/s]")
+    converters: Optional[LeadPiConverters] = Field(
+        LeadPiConverters(), description="the D/A of the lead's output and the A/D of the error (the "
+                                        "benchmark's: +/- 3.8, 2^-18); null: none")
+
+    @field_validator("lead_numerator")
+    @classmethod
+    def _numerator(cls, v):
+        return _first_order(v)
+
+    @field_validator("lead_denominator")
+    @classmethod
+    def _denominator(cls, v):
+        _first_order(v)
+        d1, d0 = v
+        if d1 == 0:
+            raise ValueError(f"expected a nonzero leading coefficient d1 of [d1, d0] (a first-order lead), "
+                             f"found {list(v)}")
+        if not d0 / d1 > 0:
+            raise ValueError(f"expected a stable lead pole, -d0/d1 < 0, found {-d0 / d1 + 0.0:g} rad/s from {list(v)}")
+        return v
+
+
 ControllerSpec = Annotated[
     Union[NoneController, ImController, AemAcController, ProposedController, PeController, KfAdcController,
-          AtsController, UserBlockSpec],
+          AtsController, LeadPiController, UserBlockSpec],
     Field(discriminator="type"),
 ]
 
@@ -168,6 +235,7 @@ CTRL_PROPOSED = 3
 CTRL_PE = 4  # polynomial extrapolation: like IM, a fixed FIR on d (weights from rths.controllers)
 CTRL_KFADC = 5  # KF-ADC: an FIR on d whose taps a Kalman filter estimates from d^c and d^m
 CTRL_ATS = 6  # adaptive time series (Chae et al. 2013): its own block, rths.blocks.builtin.ats
+CTRL_LEAD_PI = 7  # the RTHS benchmark's phase lead + PI: its own block, rths.blocks.builtin.lead_pi
 
 # regressor timing of the additive-error Kalman filter (model-spec 3.3)
 REGRESSOR_AHEAD = 0  # h_k = [dc_k .. dc_{k-q+1}], update after dc_k (the paper's eq. 19)
@@ -216,7 +284,7 @@ class CtrlArrays(NamedTuple):
 PAPER_EQ24_X0 = [-0.0178, 0.0169, -0.0035, 0.0048]
 
 CODES = {"none": CTRL_NONE, "im": CTRL_IM, "aem_ac": CTRL_AEM_AC, "proposed": CTRL_PROPOSED,
-         "pe": CTRL_PE, "kf_adc": CTRL_KFADC, "ats": CTRL_ATS}
+         "pe": CTRL_PE, "kf_adc": CTRL_KFADC, "ats": CTRL_ATS, "lead_pi": CTRL_LEAD_PI}
 CONTROLLER_TYPES = tuple(CODES)
 
 

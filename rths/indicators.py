@@ -4,8 +4,14 @@ Profiles:
 
 * ``seed`` (default): the paper's definitions. J1 = argmax_h sum_k d_k d^m_{k+h} over
   |h| <= max lag (h > 0 is a lag of d^m behind d); J2 = RMS ratio; J3 = peak ratio.
-* ``silva2020``: the RTHS benchmark's evaluation (Silva et al. 2020): J1 maximises the
+* ``silva2020``: the RTHS benchmark's evaluation script (Silva et al. 2020): J1 maximises the
   correlation coefficient over lags 0..max lag only; J2 uses mean-removed standard deviations.
+
+The global criteria (:func:`global_indicators`) follow each profile's numbering: ``seed`` J4-J6
+the RMS error of floors 1-3, J7-J9 their peak error, all on the numerical substructure's floors;
+``silva2020`` J4, J5 the standard-deviation and peak error of floor 1 computed on the measured
+displacement (x_m against the reference's floor 1), J6, J7 the standard-deviation error of floors 2
+and 3, J8, J9 their peak error. ``indicators.floor1`` takes floor 1 from the other source.
 """
 
 from functools import lru_cache
@@ -34,11 +40,26 @@ class Window(BaseModel):
         return self
 
 
+FLOOR1_SOURCES = ("measured", "substructure")
+
+
 class IndicatorSettings(BaseModel):
     model_config = STRICT_MODEL
     profile: Literal["seed", "silva2020"] = "seed"
     window: Window = Window()
     max_lag_ms: float = Field(50.0, gt=0, description="J1 lag search range [ms]")
+    floor1: Optional[Literal["measured", "substructure"]] = Field(
+        None, description="floor 1 of the global criteria (vRTHS): measured, the measured displacement x_m "
+                          "against the reference's floor 1 (the RTHS benchmark's evaluation), or substructure, "
+                          "the numerical substructure's floor 1; default: the profile's (silva2020 measured, "
+                          "seed substructure)")
+
+    @property
+    def floor1_source(self) -> str:
+        """Where floor 1 of the global criteria comes from: ``measured`` or ``substructure``."""
+        if self.floor1 is not None:
+            return self.floor1
+        return "measured" if self.profile == "silva2020" else "substructure"
 
 
 def window_slice(n, fs, window: Window):
@@ -134,37 +155,69 @@ def tracking_indicators(d, dm, fs, settings: IndicatorSettings = IndicatorSettin
             "ate_max_mm": float(1e3 * ae.max()), "ate_mean_mm": float(1e3 * ae.mean())}
 
 
-def global_indicator_names(n_floors):
-    """Column names of :func:`global_indicators` for a frame of ``n_floors``."""
+def global_indicator_names(n_floors, profile: str = "seed"):
+    """Column names of :func:`global_indicators` for a frame of ``n_floors``, in the profile's numbering.
+
+    ``seed`` (the paper's eq. 22): ``j{3+l}_nrms_floor{l}_pct`` and ``j{6+l}_peak_floor{l}_pct`` for
+    floors 1-3, and a fourth floor and above ``j{2l+2}_nrms_floor{l}_pct``, ``j{2l+3}_peak_floor{l}_pct``.
+    ``silva2020`` (the benchmark's evaluation script): ``j4_nrms_floor1_pct``, ``j5_peak_floor1_pct``,
+    then the standard-deviation errors of floors 2..n (J6, J7 for three floors), then their peak errors
+    (J8, J9).
+    """
     names = []
+    if profile == "silva2020":
+        names = ["j4_nrms_floor1_pct", "j5_peak_floor1_pct"]
+        names += [f"j{4 + l}_nrms_floor{l}_pct" for l in range(2, n_floors + 1)]
+        names += [f"j{3 + n_floors + l}_peak_floor{l}_pct" for l in range(2, n_floors + 1)]
+        return names
     for l in range(1, n_floors + 1):
         jn, jp = (3 + l, 6 + l) if l <= 3 else (2 * l + 2, 2 * l + 3)
         names += [f"j{jn}_nrms_floor{l}_pct", f"j{jp}_peak_floor{l}_pct"]
     return names
 
 
-def global_indicators(ref_floors, ns_floors, fs, settings):
-    """J4.. of paper eq. 22: per floor l, RMS (J_{l+3}) and peak (J_{l+6}) error of NS vs reference.
+def all_global_indicator_names(n_floors) -> list:
+    """Every global criterion column of a frame of ``n_floors``, over both profiles (a table that holds
+    both has each of them, NaN in the other profile's rows)."""
+    return list(dict.fromkeys(global_indicator_names(n_floors, "seed") + global_indicator_names(n_floors, "silva2020")))
 
-    Columns ``j{3+l}_nrms_floor{l}_pct`` and ``j{6+l}_peak_floor{l}_pct`` for floors 1-3 (the
-    paper's numbering); a fourth floor and above get ``j{2l+2}_nrms_floor{l}_pct`` and
-    ``j{2l+3}_peak_floor{l}_pct``. Profile ``silva2020`` uses mean-removed standard deviations
-    for the RMS ones.
+
+def _nrms(e, r, profile):
+    if profile == "seed":
+        den = np.sqrt(np.sum(r * r))
+        return 100 * np.sqrt(np.sum(e * e)) / den if den > 0 else np.nan
+    den = np.std(r)  # the ratio of standard deviations does not depend on ddof
+    return 100 * np.std(e) / den if den > 0 else np.nan
+
+
+def _peak(e, r):
+    den = np.max(np.abs(r))
+    return 100 * np.max(np.abs(e)) / den if den > 0 else np.nan
+
+
+def global_indicators(ref_floors, ns_floors, fs, settings, dm=None):
+    """J4.. of a vRTHS: the numerical substructure's floors against the reference structure's.
+
+    Per floor l the RMS (profile ``seed``: paper eq. 22) or standard-deviation (``silva2020``) ratio
+    and the peak ratio of the error, in %, numbered as :func:`global_indicator_names` says. Floor 1 is
+    the measured displacement ``dm`` against the reference's floor 1 where ``settings.floor1_source``
+    is ``measured`` (the benchmark's J4, J5), else the substructure's floor 1.
     """
     sl = window_slice(len(ref_floors), fs, settings.window)
     R, Nn = ref_floors[sl], ns_floors[sl]
+    n = R.shape[1]
+    measured = settings.floor1_source == "measured"
+    if measured and dm is None:
+        raise ValueError("indicators.floor1: measured needs the measured displacement (dm), found none")
+    values = {}
+    for l in range(1, n + 1):
+        r = R[:, l - 1]
+        x = np.asarray(dm, float)[sl] if (l == 1 and measured) else Nn[:, l - 1]
+        e = r - x
+        values[l] = (float(_nrms(e, r, settings.profile)), float(_peak(e, r)))
+    names = global_indicator_names(n, settings.profile)
     out = {}
-    for l in range(1, R.shape[1] + 1):
-        r, e = R[:, l - 1], R[:, l - 1] - Nn[:, l - 1]
-        if settings.profile == "seed":
-            den = np.sqrt(np.sum(r * r))
-            nrms = 100 * np.sqrt(np.sum(e * e)) / den if den > 0 else np.nan
-        else:
-            den = np.std(r)
-            nrms = 100 * np.std(e) / den if den > 0 else np.nan
-        peak_den = np.max(np.abs(r))
-        peak = 100 * np.max(np.abs(e)) / peak_den if peak_den > 0 else np.nan
-        name_nrms, name_peak = global_indicator_names(l)[-2:]
-        out[name_nrms] = float(nrms)
-        out[name_peak] = float(peak)
+    for name in names:
+        floor = int(name.split("floor")[1].split("_")[0])
+        out[name] = values[floor][0 if "_nrms_" in name else 1]
     return out

@@ -87,6 +87,29 @@ class SensorNoise(_Frozen):
         return self.displacement_rms_m * rng.standard_normal(n), self.force_rms_n * rng.standard_normal(n)
 
 
+class ActuatorCapacity(_Frozen):
+    """The actuator's capacity (``plant.capacity``): a run whose actuator force, piston stroke or
+    piston velocity reaches a limit ends there with its own status (``force_capacity``,
+    ``stroke_capacity``, ``velocity_capacity``), the limit, the value and the time in its row: a
+    result, not a divergence. Each limit is off when null. The benchmark plant (``model: silva2020``)
+    checks its force limit by default (its evaluation refuses a run whose actuator force reaches
+    8900 N: ``silva2020.force_limit_n``); the stroke and velocity limits are a rig's, off by default."""
+
+    force_n: Optional[float] = Field(None, gt=0, description="|actuator force| reaching this ends the run [N]; "
+                                                             "model silva2020: default its force_limit_n")
+    stroke_m: Optional[float] = Field(None, gt=0, description="|piston position| reaching this ends the run [m]")
+    velocity_m_s: Optional[float] = Field(None, gt=0, description="|piston velocity| reaching this ends the run [m/s]")
+
+    @property
+    def limits(self):
+        """(force, stroke, velocity), None where off: the loop's order (rths.blocks.status CAP_*)."""
+        return (self.force_n, self.stroke_m, self.velocity_m_s)
+
+    @property
+    def active(self) -> bool:
+        return any(v is not None for v in self.limits)
+
+
 class PlantParams(_Frozen):
     """The control plant: actuator, damper and the divergence bound."""
 
@@ -100,6 +123,9 @@ class PlantParams(_Frozen):
     stroke_limit: float = Field(0.125, gt=0, description="|d^m| beyond this is a divergence [m]")
     error_limit: Optional[float] = Field(
         None, gt=0, description="|d - d^m| beyond this ends the run as diverged [m]; none: no bound")
+    capacity: ActuatorCapacity = Field(
+        ActuatorCapacity(), description="the actuator's force, stroke and velocity limits: reaching one ends the run "
+                                        "with its own status (null: off; model silva2020: force_n its force limit)")
     sensor_noise: SensorNoise = SensorNoise()
     block: Optional[UserBlockSpec] = Field(
         None, description="a user's plant block instead of the built-in model: `block: FILE.py:CLASS` with its "
@@ -113,6 +139,14 @@ class PlantParams(_Frozen):
         # model silva2020 always carries its parameters (so that perturb: and sweep: reach them)
         if isinstance(data, dict) and data.get("model") == "silva2020" and data.get("silva2020") is None:
             data = {**data, "silva2020": {}}
+        # the benchmark's evaluation refuses a run whose actuator force reaches its force limit: its
+        # capacity limit unless the config gives one (null: off)
+        if isinstance(data, dict) and data.get("model") == "silva2020":
+            cap = data.get("capacity")
+            if cap is None or (isinstance(cap, dict) and "force_n" not in cap):
+                limit = data["silva2020"].get("force_limit_n", 8900.0) if isinstance(data["silva2020"], dict) \
+                    else getattr(data["silva2020"], "force_limit_n", 8900.0)
+                data = {**data, "capacity": {**(cap or {}), "force_n": limit}}
         return data
 
     @model_validator(mode="after")

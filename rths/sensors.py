@@ -23,7 +23,7 @@ from .model_base import STRICT_MODEL
 
 class BandLimitedNoise(BaseModel):
     """Simulink's band-limited white noise at the loop rate on the measured displacement and force:
-    independent normal samples of RMS sqrt(power f_s) per sample (the benchmark's "noise power"
+    normal samples of RMS sqrt(power f_s) per sample (the benchmark's "noise power"
     6.25e-14 on the LVDT and 1.16e-3 on the load cell: 1.6e-5 m and 2.18 N at 4096 Hz). Drawn in the
     set-up from ``seed``; in a study a missing seed is derived from the study seed, the run's
     perturbation sample and the sensor's place in the list (every controller of a sample sees the
@@ -35,6 +35,12 @@ class BandLimitedNoise(BaseModel):
     force_power: float = Field(1.16e-3, ge=0, description="noise power on the measured force [N^2 s]")
     seed: Optional[int] = Field(None, ge=0, le=2**63 - 1,
                                 description="seed of the noise; default: from the study seed and the run's sample")
+    streams: Literal["independent", "shared"] = Field(
+        "independent", description="independent: the LVDT's and the load cell's noise are two independent sequences "
+                                   "(N displacement samples, then N force samples, from the seed); shared: one "
+                                   "standard-normal sequence scaled to each (perfectly correlated: the benchmark's "
+                                   "Simulink model gives both noise blocks the same seed). With the benchmark's "
+                                   "partition, default: the protocol's (published shared, rths independent)")
     enabled: StrictBool = Field(True, description="false: the block is left out of the loop")
 
     def rms(self, fs: float):

@@ -78,20 +78,50 @@ def transfer_function(p: Silva2020Params):
     return np.array([p.gain * p.a1b0]), den
 
 
+PROTOCOLS = ("published", "rths")
+"""The benchmark's protocols (``vrths.protocol``): what each sets, switch by switch, unless the config
+sets the switch itself (:data:`PROTOCOL_DEFAULTS`)."""
+
+PROTOCOL_DEFAULTS = {
+    # as the benchmark's code runs it (Silva et al. 2020; its Simulink model and scripts)
+    "published": {"specimen": "drawn", "force_delay_ticks": 1, "pad_s": 0.0, "noise_streams": "shared"},
+    # rths's choices before it reproduced the published protocol: the numerical substructure built
+    # from the nominal specimen (what a lab that does not know its specimen's true stiffness does),
+    # the force measured at t_k driving the step from t_k (the explicit scheme's own timing), 10 s
+    # of free vibration appended, independent LVDT and load-cell noise
+    "rths": {"specimen": "nominal", "force_delay_ticks": 0, "pad_s": 10.0, "noise_streams": "independent"},
+}
+
+
 class PartitionSpec(BaseModel):
-    """``vrths.partition: silva2020`` (or ``{type: silva2020, m_e, k_e, zeta_e}``): the benchmark's
-    partition of the structure into the specimen at DOF 1 (M_E, C_E, K_E, only their (1,1) entries)
-    and the numerical substructure M_N = M - M_E, C_N = C - C_E, K_N = K - K_E, driven by the ground
-    acceleration (-M iota a_g, the whole structure's mass: the specimen moves relative to the
-    ground) and by the force measured at the previous loop sample. The reference is the whole
-    structure (M, C, K) without actuator. The specimen values are the nominal ones (the perturbed
-    trials change the physical specimen, not the NS)."""
+    """``vrths.partition: silva2020`` (or ``{type: silva2020, specimen, force_delay_ticks, m_e, k_e,
+    zeta_e}``): the benchmark's partition of the structure into the specimen at DOF 1 (M_E, C_E, K_E,
+    only their (1,1) entries) and the numerical substructure M_N = M - M_E, C_N = C - C_E,
+    K_N = K - K_E, driven by the ground acceleration (-M iota a_g, the whole structure's mass: the
+    specimen moves relative to the ground) and by the measured force. The reference is the whole
+    structure (M, C, K) without actuator.
+
+    ``specimen``: ``drawn`` takes M_E, C_E, K_E from the run's physical specimen (``plant.silva2020``:
+    each trial's drawn k_e and its c_e, as the benchmark builds them), so that NS + specimen is the
+    reference structure in every trial; ``nominal`` takes them from ``m_e``, ``k_e``, ``zeta_e`` here
+    (the nominal specimen: a perturbed trial's NS and physical specimen then add up to another
+    structure than the reference). ``force_delay_ticks``: the measured force reaches the NS this many
+    loop samples late: 1, the benchmark's Simulink unit delay (the step over [t_k, t_k+1) is driven by
+    the force measured at t_k-1); 0, by the force measured at t_k. Both default to the study's
+    ``vrths.protocol`` (:data:`PROTOCOL_DEFAULTS`)."""
 
     model_config = STRICT_MODEL
-    type: Literal["silva2020"]
-    m_e: float = Field(29.13, ge=0, description="specimen mass taken out of M at DOF 1 [kg]")
-    k_e: float = Field(1.19e6, ge=0, description="specimen stiffness taken out of K at DOF 1 [N/m]")
-    zeta_e: float = Field(0.0097, ge=0, description="specimen damping ratio; C_E = 2 zeta_e sqrt(k_e m_e)")
+    type: Literal["silva2020"] = "silva2020"
+    specimen: Literal["drawn", "nominal"] = Field(
+        "drawn", description="drawn: the NS less the run's physical specimen (plant.silva2020: each trial's drawn "
+                             "k_e, the benchmark's); nominal: less m_e, k_e, zeta_e given here")
+    force_delay_ticks: int = Field(
+        1, ge=0, le=64, description="loop samples between the force measured and the NS step it drives: 1 the "
+                                    "benchmark's unit delay, 0 the force at t_k drives the step from t_k")
+    m_e: float = Field(29.13, ge=0, description="specimen mass taken out of M at DOF 1 (specimen: nominal) [kg]")
+    k_e: float = Field(1.19e6, ge=0, description="specimen stiffness taken out of K at DOF 1 (specimen: nominal) [N/m]")
+    zeta_e: float = Field(0.0097, ge=0, description="specimen damping ratio (specimen: nominal); "
+                                                    "C_E = 2 zeta_e sqrt(k_e m_e)")
 
     @model_validator(mode="before")
     @classmethod
@@ -101,6 +131,13 @@ class PartitionSpec(BaseModel):
     @property
     def c_e(self) -> float:
         return 2.0 * self.zeta_e * math.sqrt(self.k_e * self.m_e)
+
+    def of_specimen(self, plant: "Silva2020Params") -> "PartitionSpec":
+        """This partition with the specimen it takes out: the run's physical one (``specimen: drawn``:
+        ``plant``'s m_e, k_e, zeta_e) or the nominal one given here."""
+        if self.specimen != "drawn":
+            return self
+        return self.model_copy(update={"m_e": plant.m_e, "k_e": plant.k_e, "zeta_e": plant.zeta_e})
 
 
 def partition(frame, spec: PartitionSpec):

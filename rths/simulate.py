@@ -86,6 +86,8 @@ class TrackingResult:
     fail_time_s: float = float("nan")
     kernel_s: float = 0.0
     histories: dict = field(default_factory=dict)
+    capacity_limit: float = float("nan")  # the capacity limit reached (a capacity status), in its SI unit
+    capacity_value: float = float("nan")  # the actuator's force, position or velocity that reached it
     n_ticks: int = field(init=False)
 
     def __post_init__(self):
@@ -111,10 +113,12 @@ def result_fields(loop, fs):
     xhat = hist.pop("xhat", np.zeros((n, 0)))
     culprit = loop.user_culprit()
     reason = STATUS_REASONS[loop.status] + (f" ({culprit})" if culprit else "")
+    if loop.capacity_value == loop.capacity_value:  # a capacity status: the limit and the value in the reason too
+        reason += f": {loop.capacity_value:.6g} at t = {n / fs:.6g} s (limit {loop.capacity_limit:.6g})"
     return dict(fs=fs, d=loop.d[:n], dc=loop.dc[:n], dm=loop.dm[:n], force=loop.force[:n], dff=fixed["dff_m"],
                 da=fixed["da_m"], dfb=fixed["dfb_m"], xhat=xhat, status=STATUS_WORDS[loop.status], reason=reason,
                 fail_time_s=float("nan") if loop.status == STATUS_OK else n / fs, kernel_s=loop.kernel_s,
-                histories=hist)
+                histories=hist, capacity_limit=loop.capacity_limit, capacity_value=loop.capacity_value)
 
 
 @dataclass
@@ -129,10 +133,23 @@ class PreparedRun:
     stroke_limit: float
     error_limit: float
     finish: object  # callable(LoopResult) -> TrackingResult
+    capacity: tuple = (None, None, None)  # the actuator's force, stroke and velocity limits (None: off)
 
     def run(self):
         return self.finish(run_composition(self.comp, self.params, self.ctx, self.d, self.stroke_limit,
-                                           self.error_limit))
+                                           self.error_limit, self.capacity))
+
+
+def capacity_limits(plant: PlantParams, comp) -> tuple:
+    """The actuator's capacity limits of a run (``plant.capacity``), checked against its plant block:
+    a force or velocity limit needs a plant that reports them (its ``actuator(s)``)."""
+    limits = plant.capacity.limits
+    if (limits[0] is not None or limits[2] is not None) and "actuator" not in comp.plant.functions():
+        which = " and ".join(n for n, v in (("force_n", limits[0]), ("velocity_m_s", limits[2])) if v is not None)
+        raise ValueError(f"plant.capacity.{which}: the plant block {comp.plant.name!r} reports no actuator force and "
+                         f"velocity (it defines no actuator(s) -> (force, velocity)); expected null there, or a "
+                         f"plant block that defines actuator()")
+    return limits
 
 
 def prepare_tracking(d, fs: float, controller: ControllerSpec = NoneController(type="none"),
@@ -148,7 +165,7 @@ def prepare_tracking(d, fs: float, controller: ControllerSpec = NoneController(t
     comp, params = compose(controller, plant, sensors)
     ctx = Context(float(fs), len(d), int(substeps))
     return PreparedRun(comp, params, ctx, d, float(plant.stroke_limit), error_limit(plant),
-                       lambda loop: TrackingResult(**result_fields(loop, fs)))
+                       lambda loop: TrackingResult(**result_fields(loop, fs)), capacity_limits(plant, comp))
 
 
 def simulate_tracking(d, fs: float, controller: ControllerSpec = NoneController(type="none"),

@@ -16,11 +16,12 @@ import numpy as np
 
 
 from .controllers import ControllerSpec, NoneController
-from .ground_motions import load_record, resample, scale_by, scale_to_pga
+from .ground_motions import ANALYTIC_RECORD_SPECS, load_record, on_grid, resample, scale_by, scale_to_pga
 from .blocks.kernels import frame as KF
 from .blocks.status import STATUS_OK
 from .plant import PlantParams, plant_consts
-from .simulate import STATUS_REASONS, STATUS_WORDS, TrackingResult, block_histories, compose, error_limit, result_fields
+from .simulate import (STATUS_REASONS, STATUS_WORDS, TrackingResult, block_histories, capacity_limits, compose,
+                       error_limit, result_fields)
 from .structures import ShearFrame, state_space
 
 INTEGRATORS = ("cdm", "zoh")
@@ -134,8 +135,9 @@ def prepare_vrths(frame: ShearFrame, ag, fs: float, controller: ControllerSpec =
     structure (computed here unless given) shares the integrator and ground motion.
 
     ``partition`` (a :class:`rths.silva2020.PartitionSpec`): the benchmark's partition instead,
-    the NS ``frame`` minus the specimen at DOF 1 (driven by -M iota a_g and the measured force),
-    the reference the whole linear ``frame``.
+    the NS ``frame`` minus the specimen at DOF 1 (the run's physical specimen, ``plant.silva2020``,
+    with ``specimen: drawn``; the partition's nominal one with ``nominal``), driven by -M iota a_g and
+    the measured force ``partition.force_delay_ticks`` late; the reference the whole linear ``frame``.
     """
     ag = np.ascontiguousarray(ag, dtype=np.float64)
     if ag.ndim != 1 or len(ag) < 2 or not np.all(np.isfinite(ag)):
@@ -155,11 +157,18 @@ def prepare_vrths(frame: ShearFrame, ag, fs: float, controller: ControllerSpec =
 
         if reference is None:
             reference = simulate_partition_reference(frame, ag, fs, integrator, bound)
+        if partition.specimen == "drawn":
+            if plant.silva2020 is None:
+                raise ValueError(f"partition.specimen: drawn takes the specimen from the plant's (plant.silva2020); "
+                                 f"the plant is model {plant.model!r}: expected model silva2020, or specimen: nominal")
+            partition = partition.of_specimen(plant.silva2020)
         ns, _ = split(frame, partition)
         rec = frame_recursion(ns, fs, integrator, float(ag[0]), ground_mass=frame.M)
         block = Silva2020PartitionBlock
     comp, params = compose(controller, plant, sensors, (block, FrameParams()))
-    ctx = Context(float(fs), N, int(substeps), extra={"recursion": rec, "ag": ag, "bound": bound})
+    delay = 0 if partition is None else int(partition.force_delay_ticks)
+    ctx = Context(float(fs), N, int(substeps), extra={"recursion": rec, "ag": ag, "bound": bound,
+                                                      "force_delay_ticks": delay})
 
     def finish(loop):
         fields = result_fields(loop, fs)
@@ -167,10 +176,11 @@ def prepare_vrths(frame: ShearFrame, ag, fs: float, controller: ControllerSpec =
         if reference.status != "ok" and not fields["fail_time_s"] <= reference.fail_time_s:
             # J4.. compare with the reference: a reference that diverged first ends the run too
             fields.update(status="diverged", reason=f"the reference structure: {reference.reason}",
-                          fail_time_s=reference.fail_time_s)
+                          fail_time_s=reference.fail_time_s, capacity_limit=float("nan"), capacity_value=float("nan"))
         return VrthsResult(**fields, ns_floors=ns_floors, ref_floors=reference.floors, ref_force=reference.force)
 
-    return PreparedRun(comp, params, ctx, np.zeros(N), float(plant.stroke_limit), error_limit(plant), finish)
+    return PreparedRun(comp, params, ctx, np.zeros(N), float(plant.stroke_limit), error_limit(plant), finish,
+                       capacity_limits(plant, comp))
 
 
 def simulate_vrths(frame: ShearFrame, ag, fs: float, controller: ControllerSpec = NoneController(type="none"),
@@ -188,7 +198,12 @@ def simulate_vrths(frame: ShearFrame, ag, fs: float, controller: ControllerSpec 
 
 
 def prepare_ground_motion(spec, base_dir, fs, name, pga_g=None, factor=None, pad_s=0.0, duration_s=None):
-    """Load, scale (to a PGA in g or by a factor) and resample a record onto the f_s grid."""
-    gm = load_record(spec, base_dir, name=name)
+    """Load, scale (to a PGA in g or by a factor) and resample a record onto the f_s grid.
+
+    An analytic record (chirp, sine) is evaluated at the grid's own t_k = k / f_s instead of
+    resampled (:func:`rths.ground_motions.on_grid`): the same count floor(T f_s) + 1, rest
+    beyond its end and ``pad_s`` of zeros, and a PGA scaling taken on those samples."""
+    gm = load_record(spec, base_dir, name=name, fs=fs)
     gm = scale_to_pga(gm, pga_g) if pga_g is not None else scale_by(gm, factor if factor is not None else 1.0)
-    return resample(gm, fs, duration_s=duration_s, pad_s=pad_s), gm
+    place = on_grid if isinstance(spec, ANALYTIC_RECORD_SPECS) else resample
+    return place(gm, fs, duration_s=duration_s, pad_s=pad_s), gm

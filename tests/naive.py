@@ -536,3 +536,81 @@ class NaiveAts:
         self.zu = self.Ad @ self.zu + self.Bd * u
         self.history.append(list(self.A))
         return u
+
+
+class NaiveAtsOpenFresco:
+    """ATS as OpenFresco's Simulink block computes it (HybridControllerD2D2.slx), plain Python from
+    its description: the low-pass filter as :class:`NaiveAts` builds it (scipy's zpk -> state
+    space -> ZOH), or the matrices ``filt = (Ad, Bd, Cd)`` given; the two derivatives as two
+    discrete derivatives (previous input 0); the window as arrays of every SN-th of the Nl samples
+    before tick k, zero-padded before the start; ``numpy.linalg.solve`` (LAPACK LU with partial
+    pivoting) of the normal equations; per tick once the filtered |d^m| has exceeded the threshold.
+    ``step(k, d_hist, dm)`` returns d^c_k; ``rows`` holds the window indices of the last update."""
+
+    def __init__(self, spec, fs, filt=None):
+        from scipy import signal as sps
+
+        self.fs = fs
+        self.sn = max(1, int(round(spec.update_interval_s * fs)))
+        self.nl = max(3, int(math.floor(spec.window_s * fs)))
+        self.threshold = spec.threshold_m
+        a2 = spec.a2 if spec.a2 is not None else spec.a1 ** 2 / 2
+        self.A0 = np.array([spec.a0, spec.a1, a2])
+        self.A = self.A0.copy()
+        self.lo = np.array([spec.a0_range[0], spec.a1_range[0], spec.a2_range[0]])
+        self.hi = np.array([spec.a0_range[1], spec.a1_range[1], spec.a2_range[1]])
+        self.mrc = np.array(spec.mrc, dtype=float)  # per tick
+        if filt is None:
+            z, p, k = sps.butter(spec.filter_order, 2 * math.pi * spec.filter_cutoff_hz, analog=True, output="zpk")
+            A, B, C, D = sps.zpk2ss(z, p, k)
+            Ad, Bd, Cd, _, _ = sps.cont2discrete((A, B, C, D), 1.0 / fs, method="zoh")
+            filt = (Ad, Bd[:, 0], Cd[0])
+        self.Ad, self.Bd, self.Cd = (np.asarray(m, dtype=float) for m in filt)
+        self.zx = np.zeros(len(self.Bd))
+        self.zu = np.zeros(len(self.Bd))
+        self.xf, self.xfd, self.xfdd, self.uf = [], [], [], []
+        self.triggered = False
+        self.rows = None
+        self.fallbacks = 0
+        self.history = []
+
+    def _window(self, seq, rows):
+        return np.array([seq[j] if j >= 0 else 0.0 for j in rows])
+
+    def step(self, k, d, dm):
+        fs = self.fs
+        xf = float(self.Cd @ self.zx)
+        self.uf.append(float(self.Cd @ self.zu))
+        self.zx = self.Ad @ self.zx + self.Bd * dm
+        xfd = (xf - (self.xf[-1] if self.xf else 0.0)) * fs
+        xfdd = (xfd - (self.xfd[-1] if self.xfd else 0.0)) * fs
+        self.xf.append(xf)
+        self.xfd.append(xfd)
+        self.xfdd.append(xfdd)
+        if abs(xf) > self.threshold:
+            self.triggered = True
+        if self.triggered:
+            rows = [k - self.nl + i for i in range(0, self.nl, self.sn)]  # MATLAB's 1:SN:Nl of the delay line
+            self.rows = rows
+            X = np.column_stack([self._window(self.xf, rows), self._window(self.xfd, rows),
+                                 self._window(self.xfdd, rows)])
+            Y = self._window(self.uf, rows)
+            try:
+                with np.errstate(over="ignore", invalid="ignore"):  # a huge row: inf in G, NaN in the fit
+                    fit = np.linalg.solve(X.T @ X, X.T @ Y)
+            except np.linalg.LinAlgError:  # an exactly singular G: MATLAB's G\b gives inf or NaN
+                fit = np.full(3, np.nan)
+            if not np.all(np.isfinite(fit)):
+                fit = self.A0.copy()
+                self.fallbacks += 1
+            new = fit.copy()
+            for i in range(3):
+                if abs(fit[i] - self.A[i]) > self.mrc[i]:
+                    new[i] = self.A[i] + np.sign(fit[i] - self.A[i]) * self.mrc[i]
+            self.A = np.minimum(np.maximum(new, self.lo), self.hi)
+        d1 = d[k - 1] if k >= 1 else 0.0
+        d2 = d[k - 2] if k >= 2 else 0.0
+        u = self.A[0] * d[k] + self.A[1] * (d[k] - d1) * fs + self.A[2] * (d[k] - 2 * d1 + d2) * fs * fs
+        self.zu = self.Ad @ self.zu + self.Bd * u
+        self.history.append(self.A.copy())
+        return u

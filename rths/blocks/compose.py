@@ -4,7 +4,9 @@ Tick k (model-spec 0)::
 
     1. plant output      x, f  = the true piston position and force at t_k
     2. sensors           dm, fm = what the controller and the substructure see
-    3. checks            non-finite values; |x| beyond the stroke limit
+    3. checks            non-finite values; |x| beyond the stroke limit; the actuator's capacity
+                         (plant.capacity: |force|, |x|, |velocity| reaching a limit; the value
+                         that crossed is written to the capacity array)
     4. substructure      d_k (vRTHS: from the numerical substructure; else the prescribed d_k),
                          then the sensors' ``desired`` (an A/D of d_k), written back into d
     5. check             |d_k - dm| beyond the error limit
@@ -30,6 +32,8 @@ from pathlib import Path
 
 from .inline import inline_function
 from .protocol import FUNCTIONS, state_fields
+from .status import (CAP_FORCE, CAP_STROKE, CAP_VALUE, CAP_VELOCITY, STATUS_FORCE_CAPACITY, STATUS_STROKE_CAPACITY,
+                     STATUS_VELOCITY_CAPACITY)
 
 ROLES = ("plant", "controller", "substructure")
 # the culprit codes the loop returns with a status: which block's output ended the run
@@ -184,6 +188,9 @@ def _tick(comp, aliases, stop, lane=None, d_name="d"):
     def lim(a):  # the run's bound: one per lane in an ensemble
         return f"{a}[{lane}]" if lane is not None else a
 
+    def cap(i):  # the run's capacity array (CAP_*): one row per lane in an ensemble
+        return f"capacity[{lane}, {i}]" if lane is not None else f"capacity[{i}]"
+
     # 1-3: the plant's output as the sensors measure it
     add("p_", comp.plant, "output", [], ("x_true", "f_true"))
     tick += ["x_meas = x_true", "f_meas = f_true"]
@@ -194,6 +201,16 @@ def _tick(comp, aliases, stop, lane=None, d_name="d"):
     if comp.sensors:
         tick += ["if not (np.isfinite(x_meas) and np.isfinite(f_meas)):", *stop(1, CULPRIT_SENSOR0)]
     tick += [f"if abs(x_true) > {lim('stroke_limit')}:", *stop(2, CULPRIT_PLANT)]
+    # the actuator's capacity (limits that are off are inf; a limit reached is a result, not a divergence)
+    if "actuator" in comp.plant.functions():
+        add("p_", comp.plant, "actuator", [], ("act_force", "act_velocity"))
+        tick += [f"if abs(act_force) >= {cap(CAP_FORCE)}:", f"    {cap(CAP_VALUE)} = act_force",
+                 *stop(STATUS_FORCE_CAPACITY, CULPRIT_PLANT)]
+    tick += [f"if abs(x_true) >= {cap(CAP_STROKE)}:", f"    {cap(CAP_VALUE)} = x_true",
+             *stop(STATUS_STROKE_CAPACITY, CULPRIT_PLANT)]
+    if "actuator" in comp.plant.functions():
+        tick += [f"if abs(act_velocity) >= {cap(CAP_VELOCITY)}:", f"    {cap(CAP_VALUE)} = act_velocity",
+                 *stop(STATUS_VELOCITY_CAPACITY, CULPRIT_PLANT)]
     # 4-5: the desired displacement (and the sensors' A/D of it, where a sensor has one)
     converters = [(i, b) for i, b in enumerate(comp.sensors) if "desired" in b.functions()]
     if comp.substructure is not None:
@@ -239,7 +256,7 @@ def _single_loop(comp, aliases):
     body = [*_unpack(comp), "status = 0", "k_stop = N", "culprit = -1", "for k in range(N):"]
     body += ["    " + line for line in tick]
     body += ["return status, k_stop, culprit"]
-    return ["@njit(cache=True)", f"def loop(N, d, dm, force, dc_out, stroke_limit, error_limit, {states}):",
+    return ["@njit(cache=True)", f"def loop(N, d, dm, force, dc_out, stroke_limit, error_limit, capacity, {states}):",
             *["    " + line for line in body]]
 
 
@@ -362,16 +379,18 @@ def _lane_loop(comp, aliases, records, variant=None):
     # no reference counting in the ensemble loop (it allocates nothing): a lane's view of a
     # stacked array, or an array handed to a helper, costs nothing then
     return ["@njit(cache=True, _nrt=False)",
-            "def loop_lanes(N, M, d, dm, force, dc_out, stroke_limit, error_limit, status, k_stop, culprit, alive, dc_lane,",
+            "def loop_lanes(N, M, d, dm, force, dc_out, stroke_limit, error_limit, capacity, status, k_stop, culprit, alive,",
+            "               dc_lane,",
             f"               f_lane, d_t, dm_t, f_t, {states}):",
             *["    " + line for line in body]]
 
 
 def composed_loop(comp: Composition, lanes: bool = False, variant=None):
     """The compiled loop of ``comp``: ``loop(N, d, dm, force, dc_out, stroke_limit, error_limit,
-    *states) -> (status, k_stop, culprit)``; states in :meth:`Composition.roles` order. With
-    ``lanes``, the ensemble loop ``loop_lanes(N, M, d, dm, force, dc_out, stroke_limit,
-    error_limit, status, k_stop, culprit, *states)`` (every array with the lane first; the
+    capacity, *states) -> (status, k_stop, culprit)``; states in :meth:`Composition.roles` order;
+    ``capacity`` (4,): the force, stroke and velocity limits (inf: off) and a slot for the value that
+    crossed one. With ``lanes``, the ensemble loop ``loop_lanes(N, M, d, dm, force, dc_out,
+    stroke_limit, error_limit, capacity, status, k_stop, culprit, *states)`` (every array with the lane first; the
     status arrays written per lane; ``alive``, ``dc_lane``, ``f_lane``, ``dm_t``, ``f_t`` at least
     LANE_BLOCK long, ``d_t`` (N, LANE_BLOCK) where the controller has ``step_lanes``: its row k is
     written at tick k for the first M lanes, so only the columns after them must be zeros), or

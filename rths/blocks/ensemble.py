@@ -15,7 +15,7 @@ import numpy as np
 from .compose import Composition, composed_loop
 from .kernels import LANE_BLOCK
 from .protocol import Context, is_placeholder, needs_zeros
-from .run import BlockRunError, LoopResult, _roles, _run_loaded, _setup
+from .run import BlockRunError, LoopResult, _roles, _run_loaded, _setup, capacity_array
 from .status import STATUS_OK
 
 
@@ -360,13 +360,14 @@ def _ready_chunk(prepared, group, out):
     status, k_stop, culprit = np.zeros(M, np.int64), np.full(M, N, np.int64), np.full(M, -1, np.int64)
     strokes = np.array([prepared[i].stroke_limit for i, _, _ in group], dtype=np.float64)
     errors = np.array([prepared[i].error_limit for i, _, _ in group], dtype=np.float64)
+    capacity = np.stack([capacity_array(getattr(prepared[i], "capacity", None)) for i, _, _ in group])
     seen = max(M, LANE_BLOCK)  # the lanes a controller's step_lanes sees
-    args = (N, M, d, dm, force, dc, strokes, errors, status, k_stop, culprit, np.zeros(seen, np.bool_),
+    args = (N, M, d, dm, force, dc, strokes, errors, capacity, status, k_stop, culprit, np.zeros(seen, np.bool_),
             np.zeros(seen), np.zeros(seen), d_t, np.zeros(LANE_BLOCK), np.zeros(LANE_BLOCK), *stacked)
     for m, (i, roles, states) in enumerate(group):
         views = [_unstack(block, st, m, orig) for block, st, orig in zip(blocks, stacked, states)]
         out[i] = LoopResult(prepared[i].d if shared is not None else d[m], dc[m], dm[m], force[m], views,
-                            STATUS_OK, N, -1, 0.0, [(role, block) for role, block, _ in roles], M)
+                            STATUS_OK, N, -1, 0.0, [(role, block) for role, block, _ in roles], M, capacity[m])
     return _Chunk(group, comp, loop, args, status, k_stop, culprit)
 
 

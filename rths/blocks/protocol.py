@@ -21,6 +21,11 @@ A block is a class with
                             ``step(s, k, dc)``                    nothing: advances its
                                                                   state over [t_k, t_k+1)
                                                                   with d^c_k held
+                            ``actuator(s)``                       (force, velocity): the
+                                                                  actuator's force [N] and
+                                                                  the piston's velocity
+                                                                  [m/s] at t_k (optional:
+                                                                  what plant.capacity checks)
   ``substructure``          ``desired(s, k)``                     (d_k, status): the desired
                                                                   displacement, 0 or a
                                                                   STATUS_* code
@@ -73,7 +78,8 @@ KINDS = ("controller", "plant", "substructure", "sensor")
 # tuple: several), and whether a block of the kind must define it
 FUNCTIONS = {
     "controller": {"step": (("k", "d", "dm", "f"), "dc", True)},
-    "plant": {"output": ((), ("x", "f"), True), "step": (("k", "dc"), None, True)},
+    "plant": {"output": ((), ("x", "f"), True), "step": (("k", "dc"), None, True),
+              "actuator": ((), ("force", "velocity"), False)},
     "substructure": {"desired": (("k",), ("d", "status"), True), "step": (("k", "f"), None, True)},
     "sensor": {"measure": (("k", "x", "f"), ("x", "f"), False), "desired": (("k", "d"), "d", False),
                "command": (("k", "dc"), "dc", False)},

@@ -6,17 +6,33 @@ from time import perf_counter
 
 import numpy as np
 
-from .status import STATUS_BOUND, STATUS_ERROR, STATUS_NONFINITE, STATUS_OK, STATUS_STROKE
+from .status import (CAP_VALUE, STATUS_BOUND, STATUS_ERROR, STATUS_FORCE_CAPACITY, STATUS_NONFINITE, STATUS_OK,
+                     STATUS_STROKE, STATUS_STROKE_CAPACITY, STATUS_VELOCITY_CAPACITY)
 from .compose import (CULPRIT_CONTROLLER, CULPRIT_PLANT, CULPRIT_SENSOR0, CULPRIT_SUBSTRUCTURE,
                       Composition, composed_loop)
 from .protocol import state_signature
 
 STATUS_WORDS = {STATUS_OK: "ok", STATUS_NONFINITE: "diverged", STATUS_STROKE: "diverged",
-                STATUS_BOUND: "diverged", STATUS_ERROR: "diverged"}
+                STATUS_BOUND: "diverged", STATUS_ERROR: "diverged",
+                STATUS_FORCE_CAPACITY: "force_capacity", STATUS_STROKE_CAPACITY: "stroke_capacity",
+                STATUS_VELOCITY_CAPACITY: "velocity_capacity"}
 STATUS_REASONS = {STATUS_OK: "", STATUS_NONFINITE: "non-finite command, plant or structure state",
                   STATUS_STROKE: "piston beyond the stroke limit",
                   STATUS_BOUND: "a floor displacement beyond the structure's bound",
-                  STATUS_ERROR: "tracking error beyond plant.error_limit"}
+                  STATUS_ERROR: "tracking error beyond plant.error_limit",
+                  STATUS_FORCE_CAPACITY: "the actuator's force reached plant.capacity.force_n",
+                  STATUS_STROKE_CAPACITY: "the piston reached plant.capacity.stroke_m",
+                  STATUS_VELOCITY_CAPACITY: "the piston's velocity reached plant.capacity.velocity_m_s"}
+CAPACITY_SLOTS = {STATUS_FORCE_CAPACITY: 0, STATUS_STROKE_CAPACITY: 1, STATUS_VELOCITY_CAPACITY: 2}
+"""The capacity array's slot (CAP_FORCE ...) of the limit a capacity status reached."""
+NO_CAPACITY = (np.inf, np.inf, np.inf)
+
+
+def capacity_array(limits=None) -> np.ndarray:
+    """The loop's capacity argument (4,): the force, stroke and velocity limits (``None`` or inf:
+    off), then the slot the loop writes the value that reached one into (NaN until then)."""
+    limits = NO_CAPACITY if limits is None else limits
+    return np.array([np.inf if v is None else float(v) for v in limits] + [np.nan], dtype=np.float64)
 
 
 class BlockRunError(RuntimeError):
@@ -38,6 +54,18 @@ class LoopResult:
     kernel_s: float
     blocks: list = field(default_factory=list)  # [(role label, block)] in state order
     lanes: int = 1  # the runs of the loop call that gave it (an ensemble's: more than one)
+    capacity: np.ndarray = field(default_factory=capacity_array)  # the limits and the value that reached one
+
+    @property
+    def capacity_limit(self) -> float:
+        """The capacity limit the run reached (NaN unless its status is a capacity status)."""
+        slot = CAPACITY_SLOTS.get(self.status)
+        return float("nan") if slot is None else float(self.capacity[slot])
+
+    @property
+    def capacity_value(self) -> float:
+        """The actuator's force, the piston's position or velocity that reached the limit."""
+        return float("nan") if self.status not in CAPACITY_SLOTS else float(self.capacity[CAP_VALUE])
 
     @property
     def ok(self):
@@ -86,7 +114,8 @@ def _setup(role, block, params, ctx, signed=False):
         raise BlockRunError(f"{role} block {block.name!r}: set-up failed: {type(exc).__name__}: {exc}") from exc
 
 
-def run_composition(comp: Composition, params: dict, ctx, d, stroke_limit: float, error_limit: float) -> LoopResult:
+def run_composition(comp: Composition, params: dict, ctx, d, stroke_limit: float, error_limit: float,
+                    capacity=None) -> LoopResult:
     """Run the loop of ``comp`` over ``len(d)`` ticks.
 
     Parameters
@@ -97,13 +126,15 @@ def run_composition(comp: Composition, params: dict, ctx, d, stroke_limit: float
     ctx : :class:`rths.blocks.protocol.Context` of the run.
     d : (N,) desired displacement [m] (written by a substructure).
     stroke_limit, error_limit : |x| and |d - d^m| bounds [m] (inf: none).
+    capacity : (force [N], stroke [m], velocity [m/s]) limits of the actuator (None or inf: off); a
+        run that reaches one ends with its capacity status.
     """
     from types import SimpleNamespace
 
     roles = _roles(comp, params)
     states = [_setup(role, block, p, ctx) for role, block, p in roles]
     res = _run_loaded(SimpleNamespace(comp=comp, d=d, stroke_limit=float(stroke_limit),
-                                      error_limit=float(error_limit)), roles, states)
+                                      error_limit=float(error_limit), capacity=capacity), roles, states)
     if isinstance(res, Exception):
         raise res
     return res
@@ -125,13 +156,14 @@ def _run_loaded(pr, roles, states):
     if any("desired" in b.functions() for b in pr.comp.sensors):
         d = d.copy()  # the loop writes the converted d_k into d: never into the caller's array
     dm, force, dc = np.full(N, np.nan), np.full(N, np.nan), np.zeros(N)
+    capacity = capacity_array(getattr(pr, "capacity", None))
     loop = composed_loop(pr.comp)
     t0 = perf_counter()
     try:
-        status, k, culprit = loop(N, d, dm, force, dc, pr.stroke_limit, pr.error_limit, *states)
+        status, k, culprit = loop(N, d, dm, force, dc, pr.stroke_limit, pr.error_limit, capacity, *states)
     except Exception as exc:  # noqa: BLE001 - an exception raised inside a block: an error row
         err = BlockRunError(f"in the loop of {pr.comp.describe()}: {type(exc).__name__}: {exc}")
         err.__cause__ = exc
         return err
     return LoopResult(d, dc, dm, force, states, int(status), int(k), int(culprit), perf_counter() - t0,
-                      [(role, block) for role, block, _ in roles])
+                      [(role, block) for role, block, _ in roles], capacity=capacity)

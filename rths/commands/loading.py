@@ -1,5 +1,6 @@
 """Loading a config for a command (exit 2 printing every problem) and checking ``--out``
-before anything runs; shared by ``rths run``, ``rths validate``, ``rths tune``."""
+before anything runs; shared by ``rths run``, ``rths validate``, ``rths identify``, ``rths tune``,
+with their ``--study``, ``--set`` and ``--only`` options."""
 
 from pathlib import Path
 
@@ -8,13 +9,16 @@ import typer
 from ..errors import ConfigError, RthsError
 
 
-def load(config: Path, overrides, out=None, only=None):
-    """Every study of the file (a list), or exit 2 printing every problem."""
+def load(config: Path, overrides, out=None, only=None, studies=None, cuts=None, verb="running"):
+    """Every study of the file (a list; with ``studies``, ``--study``, those and the ones they
+    read from, said on stderr unless ``only``), or exit 2 printing every problem."""
     from ..bundled import resolve_config
     from ..study import load_studies
 
+    notes = []
     try:
-        return load_studies(resolve_config(config), overrides or [], out, only)  # example:NAME too
+        loaded = load_studies(resolve_config(config), overrides or [], out, only, studies=studies or None,
+                              cuts=cuts or (), notes=notes, verb=verb)  # example:NAME too
     except ConfigError as exc:
         for loc, msg in exc.issues:
             typer.echo(f"{loc}: {msg}" if loc else msg, err=True)
@@ -24,6 +28,10 @@ def load(config: Path, overrides, out=None, only=None):
     except RthsError as exc:
         typer.echo(str(exc), err=True)
         raise typer.Exit(code=2) from None
+    if only is None:  # a study loaded again once the earlier ones ran has been said
+        for note in notes:
+            typer.echo(note, err=True)
+    return loaded
 
 
 def check_out(out, studies):

@@ -121,7 +121,8 @@ def register(app: typer.Typer) -> None:
             _fail([(None, str(exc))])
         if quiet:
             return
-        floors = [c for c in ("j4_nrms_floor1_pct", "j7_peak_floor1_pct") if c in df.columns and df[c].notna().any()]
+        floors = [c for c in ("j4_nrms_floor1_pct", "j5_peak_floor1_pct", "j7_peak_floor1_pct")
+                  if c in df.columns and df[c].notna().any()]
         rows = [[r["signal"], r["indicators.profile"], _fmt(r["j1_delay_ms"], 2), _fmt(r["j2_nrms_pct"]),
                  _fmt(r["j3_peak_pct"]), _fmt(r["ate_max_mm"], 4), _fmt(r["ate_mean_mm"], 4), *[_fmt(r[c]) for c in floors]]
                 for _, r in df.iterrows()]

@@ -79,7 +79,12 @@ def register(app: typer.Typer) -> None:
                                                show_default=False)],
         out: Annotated[Path, typer.Option("--out", help="results root; the study writes DIR/<study>/")] = Path("results"),
         jobs: Annotated[int, typer.Option("--jobs", "-j", min=1, help="worker processes (spawn)")] = 1,
-        set_: Annotated[Optional[list[str]], typer.Option("--set", help="override a config value: dotted.key=value")] = None,
+        set_: Annotated[Optional[list[str]], typer.Option("--set", help="override a config value: dotted.key=value; "
+                                                                  "NAME.dotted.key=value: study NAME's only")] = None,
+        study_: Annotated[Optional[list[str]], typer.Option(
+            "--study", help="only this study of the file (and the ones it reads from; repeatable)")] = None,
+        only_: Annotated[Optional[list[str]], typer.Option(
+            "--only", help="keep only these entries of a mapping: KEY=NAME[,NAME...] (repeatable)")] = None,
         quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar or summary")] = False,
         fresh: Annotated[bool, typer.Option("--fresh", help="recompute every trial and run, whatever is stored")] = False,
     ):
@@ -88,7 +93,7 @@ def register(app: typer.Typer) -> None:
         trials.parquet, best.json and selection.json."""
         from .loading import check_out as _check_out, load as _load
 
-        studies = _load(config, set_, out)
+        studies = _load(config, set_, out, studies=study_, cuts=only_, verb="loading")
         tunes = [i for i, s in enumerate(studies) if s.kind == "tune"]
         if not tunes:
             typer.echo(f"{config}: expected a study with kind: tune, found "
@@ -99,7 +104,7 @@ def register(app: typer.Typer) -> None:
             for i in tunes:
                 study = studies[i]
                 if study.deferred:
-                    study = _load(config, set_, out, only=i)[0]
+                    study = _load(config, set_, out, only=study.index, studies=study_, cuts=only_)[0]
                 tune_one(study, out, jobs, quiet, fresh)
         except KeyboardInterrupt:
             typer.echo(f"interrupted: every finished trial and run is stored under {out}; the same command resumes",

@@ -11,12 +11,15 @@ data (``rths/data/ground_motions/``: the CSV files and ``records.json``, their m
 units, dt and sha256); :func:`builtin_record` reads one by name.
 
 A study references a record with a :data:`RecordSpec` (``{type: file, path: ...}``,
-``{type: synthetic, seed: ...}`` or ``{builtin: NAME}``); :func:`load_record` turns it into a
-:class:`GroundMotion`.
+``{type: synthetic, seed: ...}``, ``{type: chirp, ...}``, ``{type: sine, ...}`` or ``{builtin: NAME}``);
+:func:`load_record` turns it into a :class:`GroundMotion`. A chirp or sine (the RTHS benchmark's
+chirp input, :mod:`rths.ground_motions.analytic`) is a formula, evaluated at the run's own sample
+times t_k = k / f_s instead of resampled.
 """
 
 # the record, its readers, synthetic records and the specs a study names one by (one module each)
-from .motion import (G, SUPPORTED_FORMATS, GroundMotion, scale_by, scale_to_pga, resample)  # noqa: F401
+from .motion import (G, SUPPORTED_FORMATS, GroundMotion, scale_by, scale_to_pga, grid_count, resample)  # noqa: F401
 from .readers import (read_record, read_csv_record, read_mat_record, read_at2_record)  # noqa: F401
 from .synthetic import (kanai_tajimi_envelope, MAX_SYNTHETIC_SAMPLES, synthetic_record)  # noqa: F401
-from .specs import (FileRecordSpec, SyntheticRecordSpec, BUILTIN_PACKAGE_DIR, BUILTIN_MANIFEST, builtin_catalog, builtin_manifest, BUILTIN_RECORDS, builtin_data, builtin_digest, builtin_record, BuiltinRecordSpec, BUILTIN_TAG, RECORD_FORMS, RecordSpec, load_record)  # noqa: F401
+from .analytic import (MAX_ANALYTIC_DURATION_S, MAX_ANALYTIC_FREQUENCY_HZ, MAX_ANALYTIC_SAMPLES, chirp_acceleration, sine_acceleration, on_grid)  # noqa: F401
+from .specs import (FileRecordSpec, SyntheticRecordSpec, ChirpRecordSpec, SineRecordSpec, ANALYTIC_RECORD_SPECS, BUILTIN_PACKAGE_DIR, BUILTIN_MANIFEST, builtin_catalog, builtin_manifest, BUILTIN_RECORDS, builtin_data, builtin_digest, builtin_record, BuiltinRecordSpec, BUILTIN_TAG, RECORD_FORMS, RecordSpec, load_record)  # noqa: F401

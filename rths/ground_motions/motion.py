@@ -114,6 +114,16 @@ def scale_to_pga(gm: GroundMotion, pga_g: float, g: float = G) -> GroundMotion:
     return scale_by(gm, pga_g * g / peak)
 
 
+GRID_TOL = 1e-9
+"""T f_s within this of an integer counts as that integer (:func:`grid_count`)."""
+
+
+def grid_count(duration_s: float, fs: float) -> int:
+    """``floor(T fs) + 1``: how many of the loop's sample times t_k = k / fs lie in [0, T] (a
+    resampled record and an analytic one, :mod:`rths.ground_motions.analytic`, alike)."""
+    return int(math.floor(float(duration_s) * float(fs) + GRID_TOL)) + 1
+
+
 def resample(gm: GroundMotion, fs: float, duration_s: Optional[float] = None, pad_s: float = 0.0) -> np.ndarray:
     """The record linearly interpolated onto ``t_k = k / fs`` (model-spec 4.4), zeros appended.
 
@@ -147,10 +157,9 @@ def resample(gm: GroundMotion, fs: float, duration_s: Optional[float] = None, pa
     T = end if duration_s is None else float(duration_s)
     if not (math.isfinite(T) and T > 0):
         raise ValueError(f"duration_s: expected a positive duration [s], found {duration_s!r}")
-    tol = 1e-9
-    n = int(math.floor(T * fs + tol)) + 1
+    n = grid_count(T, fs)
     grid = np.arange(n, dtype=np.float64) / fs
     out = np.zeros(n + int(round(pad_s * fs)), dtype=np.float64)
-    inside = grid <= end + tol / fs  # the last grid point may exceed the end by round-off
+    inside = grid <= end + GRID_TOL / fs  # the last grid point may exceed the end by round-off
     out[: n][inside] = np.interp(np.minimum(grid[inside], end), t, gm.accel)
     return out

@@ -1,5 +1,5 @@
-"""How a study names a record (a file, a synthetic record, a built-in one) and turns it into a
-:class:`GroundMotion`; the built-in records shipped as package data."""
+"""How a study names a record (a file, a synthetic record, a chirp or sine, a built-in one) and turns
+it into a :class:`GroundMotion`; the built-in records shipped as package data."""
 
 import dataclasses
 import functools
@@ -9,6 +9,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated, Literal, Optional, Union
 
+import numpy as np
 from pydantic import (BaseModel, Discriminator, Field, StrictInt, Tag, computed_field, field_validator,
                       model_validator)
 
@@ -18,6 +19,8 @@ from ..model_base import STRICT_MODEL
 from .motion import SUPPORTED_FORMATS, GroundMotion
 from .readers import read_csv_record, read_record
 from .synthetic import MAX_SYNTHETIC_SAMPLES, _too_many_samples, synthetic_record
+from .analytic import (DEFAULT_RATE_HZ, MAX_ANALYTIC_DURATION_S, MAX_ANALYTIC_FREQUENCY_HZ, chirp_acceleration,
+                       grid_times, sine_acceleration)
 # ----------------------------------------------------------------------------------------------
 # config models
 # ----------------------------------------------------------------------------------------------
@@ -79,6 +82,104 @@ class SyntheticRecordSpec(_Frozen):
         if self.duration_s / self.dt > MAX_SYNTHETIC_SAMPLES:  # checked here: dt may be the default
             raise ValueError(_too_many_samples(self.duration_s, self.dt))
         return self
+
+
+class _AnalyticRecordSpec(_Frozen):
+    """A ground acceleration given by a formula: evaluated at the run's own t_k = k / f_s
+    (:meth:`sample`), never interpolated from another grid."""
+
+    def at(self, t):
+        """The acceleration [m/s^2] at the times ``t`` [s] (unscaled)."""
+        raise NotImplementedError
+
+    def label(self) -> str:
+        raise NotImplementedError
+
+    def describe(self) -> str:
+        raise NotImplementedError
+
+    def sample(self, fs: float, name: Optional[str] = None) -> GroundMotion:
+        """The record at t_k = k / fs for k = 0 .. floor(duration_s fs) (the count a resampled
+        record of that length has), as a :class:`GroundMotion` on that grid.
+
+        Raises
+        ------
+        ValueError
+            ``fs`` not positive, or fewer than 2 or more than ``MAX_ANALYTIC_SAMPLES`` samples.
+        """
+        t = grid_times(self.duration_s, fs)
+        return GroundMotion(name or self.name or self.label(), t, self.at(t),
+                            f"{self.describe()}, at t_k = k / {float(fs)!r} Hz over {self.duration_s!r} s")
+
+
+_FREQUENCY = dict(le=MAX_ANALYTIC_FREQUENCY_HZ)
+_DURATION = dict(gt=0, le=MAX_ANALYTIC_DURATION_S)
+
+
+class ChirpRecordSpec(_AnalyticRecordSpec):
+    """The RTHS benchmark's chirp ground acceleration (Simulink's "Chirp Signal" block):
+    a(t) = A sin(2 pi (f0 t + (f1 - f0) t^2 / (2 T))), T = ``target_time_s``; the frequency
+    f0 + (f1 - f0) t / T keeps changing at the same rate after T."""
+
+    type: Literal["chirp"]
+    f0_hz: float = Field(ge=0, **_FREQUENCY, description="frequency at t = 0 [Hz] (0: the benchmark's main script)")
+    f1_hz: float = Field(gt=0, **_FREQUENCY, description="frequency at target_time_s [Hz]")
+    duration_s: float = Field(**_DURATION, description="record length [s]")
+    target_time_s: Optional[float] = Field(None, gt=0, description="time the frequency is f1_hz [s] (default: "
+                                                                   "duration_s); the sweep keeps its rate after it")
+    amplitude_m_s2: float = Field(1.0, gt=0, description="amplitude A [m/s^2] (before the study's scaling)")
+    name: Optional[str] = Field(None, description="label (default: chirp-<f0>-<f1>Hz)")
+
+    @property
+    def target_s(self) -> float:
+        """T: ``target_time_s``, or ``duration_s`` when it is not given."""
+        return self.duration_s if self.target_time_s is None else self.target_time_s
+
+    def instantaneous_frequency_hz(self, t):
+        """The instantaneous frequency f0 + (f1 - f0) t / T [Hz] (the phase's derivative / 2 pi)."""
+        return self.f0_hz + (self.f1_hz - self.f0_hz) * np.asarray(t, dtype=np.float64) / self.target_s
+
+    @model_validator(mode="after")
+    def _end_frequency_bounded(self):
+        end = self.f0_hz + (self.f1_hz - self.f0_hz) * (self.duration_s / self.target_s)
+        if not abs(end) <= MAX_ANALYTIC_FREQUENCY_HZ:
+            raise ValueError(f"target_time_s: the frequency reaches {end:.3g} Hz at duration_s = {self.duration_s:g} s "
+                             f"(it keeps its rate after target_time_s = {self.target_s:g} s); expected at most "
+                             f"{MAX_ANALYTIC_FREQUENCY_HZ:g} Hz in magnitude")
+        return self
+
+    def at(self, t):
+        return chirp_acceleration(t, self.f0_hz, self.f1_hz, self.target_s, self.amplitude_m_s2)
+
+    def label(self) -> str:
+        return f"chirp-{self.f0_hz:g}-{self.f1_hz:g}Hz"
+
+    def describe(self) -> str:
+        return (f"analytic chirp: {self.amplitude_m_s2!r} sin(2 pi ({self.f0_hz!r} t + ({self.f1_hz!r} - "
+                f"{self.f0_hz!r}) t^2 / (2 x {self.target_s!r}))) m/s^2")
+
+
+class SineRecordSpec(_AnalyticRecordSpec):
+    """A sine ground acceleration a(t) = A sin(2 pi f t)."""
+
+    type: Literal["sine"]
+    frequency_hz: float = Field(gt=0, **_FREQUENCY, description="frequency f [Hz]")
+    amplitude_m_s2: float = Field(gt=0, description="amplitude A [m/s^2] (before the study's scaling)")
+    duration_s: float = Field(**_DURATION, description="record length [s]")
+    name: Optional[str] = Field(None, description="label (default: sine-<f>Hz)")
+
+    def at(self, t):
+        return sine_acceleration(t, self.frequency_hz, self.amplitude_m_s2)
+
+    def label(self) -> str:
+        return f"sine-{self.frequency_hz:g}Hz"
+
+    def describe(self) -> str:
+        return f"analytic sine: {self.amplitude_m_s2!r} sin(2 pi {self.frequency_hz!r} t) m/s^2"
+
+
+ANALYTIC_RECORD_SPECS = (ChirpRecordSpec, SineRecordSpec)
+"""The record forms given by a formula, sampled at the run's own rate (:meth:`_AnalyticRecordSpec.sample`)."""
 
 
 # ----------------------------------------------------------------------------------------------
@@ -185,7 +286,7 @@ def _record_kind(v):
     """The union tag of a record spec: its ``type``, or builtin for ``{builtin: NAME}``."""
     if isinstance(v, dict):
         if "type" in v:
-            return v["type"] if v["type"] in ("file", "synthetic") else None
+            return v["type"] if v["type"] in ("file", "synthetic", "chirp", "sine") else None
         return BUILTIN_TAG if "builtin" in v else None
     if isinstance(v, BuiltinRecordSpec):
         return BUILTIN_TAG
@@ -194,26 +295,33 @@ def _record_kind(v):
 
 # a model-like tag (capitalised) so that error locations drop it: `builtin` is also the field's name
 BUILTIN_TAG = "BuiltinRecordSpec"
-RECORD_FORMS = "{type: file, path: ...}, {type: synthetic, seed: ...} or {builtin: NAME}"
+RECORD_FORMS = ("{type: file, path: ...}, {type: synthetic, seed: ...}, {type: chirp, f0_hz: ..., f1_hz: ..., "
+                "duration_s: ...}, {type: sine, frequency_hz: ..., amplitude_m_s2: ..., duration_s: ...} or "
+                "{builtin: NAME}")
 
 RecordSpec = Annotated[
     Union[Annotated[FileRecordSpec, Tag("file")], Annotated[SyntheticRecordSpec, Tag("synthetic")],
+          Annotated[ChirpRecordSpec, Tag("chirp")], Annotated[SineRecordSpec, Tag("sine")],
           Annotated[BuiltinRecordSpec, Tag(BUILTIN_TAG)]],
     Discriminator(_record_kind, custom_error_type="record_form",
                   custom_error_message=f"expected a record: {RECORD_FORMS}"),
 ]
 
 
-def load_record(spec, base_dir=Path("."), name: Optional[str] = None) -> GroundMotion:
+def load_record(spec, base_dir=Path("."), name: Optional[str] = None, fs: Optional[float] = None) -> GroundMotion:
     """The :class:`GroundMotion` a :data:`RecordSpec` describes.
 
     Parameters
     ----------
-    spec : FileRecordSpec, SyntheticRecordSpec or BuiltinRecordSpec
+    spec : FileRecordSpec, SyntheticRecordSpec, ChirpRecordSpec, SineRecordSpec or BuiltinRecordSpec
     base_dir : Path
         Folder that a relative ``path`` is taken from (the config file's folder).
     name : str, optional
         The record's name in the study; overrides ``spec.name`` and names the record in errors.
+    fs : float, optional
+        The rate an analytic record (chirp, sine) is sampled at, on t_k = k / fs (a run passes
+        its own f_s; default :data:`rths.ground_motions.analytic.DEFAULT_RATE_HZ`, 1024 Hz, the
+        default study rate). The other records have their own samples and ignore it.
 
     Raises
     ------
@@ -225,9 +333,11 @@ def load_record(spec, base_dir=Path("."), name: Optional[str] = None) -> GroundM
                                 spec.envelope, name=name or spec.name)
     if isinstance(spec, BuiltinRecordSpec):
         return dataclasses.replace(builtin_record(spec.builtin), name=name or spec.name or spec.builtin)
+    if isinstance(spec, ANALYTIC_RECORD_SPECS):
+        return spec.sample(DEFAULT_RATE_HZ if fs is None else fs, name=name)
     if not isinstance(spec, FileRecordSpec):
-        raise TypeError(f"expected a FileRecordSpec, SyntheticRecordSpec or BuiltinRecordSpec, "
-                        f"found {type(spec).__name__}")
+        raise TypeError(f"expected a FileRecordSpec, SyntheticRecordSpec, ChirpRecordSpec, SineRecordSpec or "
+                        f"BuiltinRecordSpec, found {type(spec).__name__}")
     path = _resolve(spec.path, Path(base_dir))
     label = name or spec.name or Path(spec.path).stem
     if not path.is_file():

@@ -97,7 +97,7 @@ def record_indicators(rec: MeasuredRecord, settings: IndicatorSettings) -> dict:
         if ns.shape[1] != ref.shape[1]:
             raise InputFileError(rec.path, f"floors: {ns.shape[1]} NS floor columns (ns_floor<l>) but "
                                            f"{ref.shape[1]} reference floor columns (ref_floor<l>); J4.. need both")
-        row.update(global_indicators(ref, ns, rec.fs, settings))
+        row.update(global_indicators(ref, ns, rec.fs, settings, rec.signals["measured"]))
     return row
 
 

@@ -110,8 +110,9 @@ def bootstrap_ci(values, func, n_boot: int = DEFAULT_BOOTSTRAP, seed: int = 0, l
 # the paired table of a study
 
 def default_indicators(df: pd.DataFrame):
-    wanted = ["j2_nrms_pct", "j3_peak_pct", "j4_nrms_floor1_pct", "j7_peak_floor1_pct"]
-    return [c for c in wanted if c in df.columns and not (c.startswith(("j4", "j7")) and df[c].isna().all()
+    # the floor-1 criteria: J4 and J7 (seed profile) or J5 (the benchmark's silva2020 profile)
+    wanted = ["j2_nrms_pct", "j3_peak_pct", "j4_nrms_floor1_pct", "j5_peak_floor1_pct", "j7_peak_floor1_pct"]
+    return [c for c in wanted if c in df.columns and not (c.startswith(("j4", "j5", "j7")) and df[c].isna().all()
                                                          and (df["status"] == "ok").any())]
 
 

@@ -10,7 +10,7 @@ import pandas as pd
 import pyarrow as pa
 
 from .. import __version__
-from ..columns import INDICATOR_COLUMNS, MEASUREMENT_COLUMNS
+from ..columns import CAPACITY_COLUMNS, INDICATOR_COLUMNS, MEASUREMENT_COLUMNS
 
 
 def library_versions():
@@ -38,19 +38,28 @@ def results_table(study, rows: list[dict], code: dict | None = None) -> pa.Table
     extra = sorted({c for r in rows for c in r if re.match(r"^j\d+_", c) and c not in INDICATOR_COLUMNS},
                    key=lambda c: int(re.match(r"^j(\d+)_", c).group(1)))
     floats = set(INDICATOR_COLUMNS) | set(extra) | {"pga_g"}
-    case = ["record", "pga_g"] if getattr(study.config, "vrths", None) is not None else []
+    vrths = getattr(study.config, "vrths", None)
+    case = ["record", "pga_g"] if vrths is not None else []
+    if vrths is not None and vrths.structure.benchmark_case is not None:
+        case.append("benchmark_case")  # the benchmark's building case (1-4), as its tables number it
+    if vrths is not None and getattr(vrths, "partition", None) is not None:
+        case.append("protocol")  # the benchmark's: which protocol its numbers came from
     base = ["run_id", "study", "signal", *case, "controller", "status", *INDICATOR_COLUMNS, *extra]
     axes = study.config.axes
-    tail = ["fail_time_s", "message", *MEASUREMENT_COLUMNS]
+    # a run that reached the actuator's capacity: the limit and the value, beside the time
+    capacity = [c for c in CAPACITY_COLUMNS if any(c in r for r in rows)]
+    floats |= set(capacity)
+    tail = ["fail_time_s", *capacity, "message", *MEASUREMENT_COLUMNS]
     cols = {}
     for c in base:
         vals = [r.get(c) for r in rows]
         cols[c] = pa.array([np.nan if (v is None and c in floats) else v for v in vals],
-                           type=pa.float64() if c in floats else pa.string())
+                           type=pa.float64() if c in floats else pa.int64() if c == "benchmark_case" else pa.string())
     for a in axes:
         cols[a] = _axis_array([r["axes"].get(a) for r in rows])
     for c in tail:
         vals = [r.get(c, np.nan if c != "message" else "") for r in rows]
+        vals = [np.nan if v is None and c != "message" else v for v in vals]
         cols[c] = pa.array(vals, type=pa.string() if c == "message" else pa.float64())
     meta = {
         "rths.config": json.dumps(study.config.model_dump(mode="json"), sort_keys=True),

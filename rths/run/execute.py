@@ -146,13 +146,15 @@ def _finish_row(run, row, res, histories_dir):
     settings = IndicatorSettings.model_validate(p["indicators"])
     vrths = hasattr(res, "ns_floors")
     if vrths:
-        row.update({k: np.nan for k in global_indicator_names(res.ref_floors.shape[1])})
+        row.update({k: np.nan for k in global_indicator_names(res.ref_floors.shape[1], settings.profile)})
     if res.status != "ok":
         row.update(status=res.status, message=res.reason, fail_time_s=res.fail_time_s)
+        if res.capacity_limit == res.capacity_limit:  # a capacity status: the limit and the value that reached it
+            row.update(capacity_limit=res.capacity_limit, capacity_value=res.capacity_value)
     else:
         row.update(tracking_indicators(res.d, res.dm, fs, settings))
         if vrths:
-            row.update(global_indicators(res.ref_floors, res.ns_floors, fs, settings))
+            row.update(global_indicators(res.ref_floors, res.ns_floors, fs, settings, res.dm))
     row["indicators_s"] = perf_counter() - t_ind
     if histories_dir is not None and run.get("save_history", True):
         atomic_write_parquet(Path(histories_dir) / f"{run['run_id']}.parquet", _history_table(res, res.xhat.shape[1]))

@@ -216,8 +216,9 @@ def compute_runs(study, root, jobs: int = 1, progress=None, executor: str = "aut
     rows = []
     for r in study.runs:
         row = {**results[r["run_id"]], **{k: r[k] for k in ("run_id", "study", "signal", "controller")}}
-        if "record" in r["columns"]:
-            row["record"] = r["columns"]["record"]
+        for col in ("record", "benchmark_case", "protocol"):
+            if col in r["columns"]:
+                row[col] = r["columns"][col]
         row["axes"] = r["axes"]
         rows.append(row)
     counts.failed = sum(row["status"] == "error" for row in rows)

@@ -76,8 +76,10 @@ def _with_digest(record: dict, base_dir: Path, digests: dict) -> dict:
 
 
 def _record_duration(rec, base_dir: Path, cache: dict) -> float:
-    from ..ground_motions import load_record
+    from ..ground_motions import ANALYTIC_RECORD_SPECS, load_record
 
+    if isinstance(rec, ANALYTIC_RECORD_SPECS):
+        return float(rec.duration_s)  # a formula, sampled at the run's f_s: its length needs no samples
     key = json.dumps(rec.model_dump(mode="json"), sort_keys=True)
     if key not in cache:
         cache[key] = float(load_record(rec, base_dir).duration_s)
@@ -112,9 +114,14 @@ def _cases(cfg, base_dir: Path, digests: dict, durations: dict):
                 v.scaling.mode: value, "pad_s": v.pad_s, "duration_s": v.duration_s,
                 "structure": v.structure.model_dump(mode="json", exclude_none=True),
                 "integrator": v.integrator, "bound_m": v.bound_m,
-                **({"partition": v.partition.model_dump(mode="json")} if v.partition is not None else {}),
+                **({"partition": v.partition.model_dump(mode="json"), "protocol": v.protocol or "published"}
+                   if v.partition is not None else {}),
             }
             cols = {"record": name, "pga_g": value if v.scaling.mode == "pga_g" else None}
+            if v.structure.benchmark_case is not None:  # the benchmark's building case, as its tables number it
+                cols["benchmark_case"] = v.structure.benchmark_case
+            if v.partition is not None:  # which protocol the benchmark's numbers came from
+                cols["protocol"] = v.protocol or "published"
             yield (f"{name}@{value:g}" + ("g" if v.scaling.mode == "pga_g" else "x"), {"vrths": exp}, cols, duration,
                    ("vrths", "records", name))
 

@@ -12,15 +12,17 @@ from ..errors import ConfigError
 from .checks import _check_signal_files, _check_sweep_targets
 from .expand import expand_runs
 from .locations import INTERNAL_ERROR, _issue_order, _line_of, _validation_issues, _where
-from .raw import _apply_overrides, _deep_merge, _fill_controller_types
+from .raw import _deep_merge, _fill_controller_types, _set_override
 from .refs import _RefContext, _resolve_identified
 from .schema import KINDS, RUN_KINDS, Study, plain_raw
+from .select import apply_cut, parse_items, select_entries, study_reads
 from .user_blocks import _resolve_blocks
 from .yamlio import decode_config, load_with_lines
 
 
 def _read_file(path):
-    """[(raw study, lines)] of a config file: one study, or ``studies:`` with ``defaults:``."""
+    """``([(raw study, lines)], multi)`` of a config file: one study, or (multi) ``studies:`` with
+    ``defaults:``."""
     path = Path(path)
     source = str(path)
     if not path.is_file():
@@ -33,7 +35,7 @@ def _read_file(path):
     if not isinstance(raw, dict):
         raise ConfigError([(f"{source}:1", "expected a mapping of study settings at the top level")])
     if "studies" not in raw:
-        return [(raw, lines)]
+        return [(raw, lines)], False
     extra = set(raw) - {"studies", "defaults", "description"}
     studies, defaults = raw["studies"], raw.get("defaults") or {}
     if extra or not isinstance(studies, list) or not studies or not isinstance(defaults, dict):
@@ -47,7 +49,7 @@ def _read_file(path):
         sub = {p[1:]: ln for p, ln in lines.items() if p[:1] == ("defaults",)}
         sub.update({p[2:]: ln for p, ln in lines.items() if p[:2] == ("studies", i) and len(p) > 2})
         out.append((_deep_merge(defaults, st), sub))
-    return out
+    return out, True
 
 
 def load_study(path, overrides: list[str] = (), out_dir=None) -> Study:
@@ -58,48 +60,90 @@ def load_study(path, overrides: list[str] = (), out_dir=None) -> Study:
     return studies[0]
 
 
-def load_studies(path, overrides: list[str] = (), out_dir=None, only=None) -> list:
+def load_studies(path, overrides: list[str] = (), out_dir=None, only=None, studies=None, cuts=(),
+                 notes=None, verb="running") -> list:
     """Every study of a config file, validated and expanded.
 
     ``study:NAME`` references (``{from: study:NAME}``) name the results of an earlier study of
     the same file under ``out_dir``; while those do not exist yet, placeholders stand in and
-    the study is marked ``deferred`` (load it again, with ``only``, once the earlier ones ran).
+    the study is marked ``deferred`` (load it again, with ``only``, its ``index`` in the file,
+    once the earlier ones ran).
+
+    ``studies`` (names, ``--study``): only those studies and the earlier ones they read from,
+    each of these said in ``notes`` (a list, when given: "B reads A: {verb} it too"). ``cuts``
+    (``--only KEY=NAME,...``) keep only the named entries of a mapping, after every override.
+    In a file with ``studies:``, an override or cut whose key begins with a study's name
+    applies to that study only (:mod:`rths.study.select`, which has the rule for ambiguous keys).
     """
     path = Path(path)
     source = str(path)
     try:
-        entries = _read_file(path)
+        entries, multi = _read_file(path)
     except RecursionError:
         raise ConfigError([(source, "nesting too deep; expected a config")]) from None
-    studies, names, issues = [], [], []
+    names = [raw.get("study") for raw, _ in entries]
+    sets, kept, line_issues = parse_items(overrides, cuts, names, multi)  # the command line's, reported last
+    for i, (raw, lines) in enumerate(entries):  # every override first, then every cut; then what reads what
+        for item in sets:
+            if item.scope is None or item.scope == names[i]:
+                _set_override(raw, lines, item.key, item.value, names[i] if multi else None)
+    cut_found, cut_issues, cut_notes = set(), [[] for _ in entries], [[] for _ in entries]
+    for i, (raw, _) in enumerate(entries):
+        label = f"study {names[i]}: " if multi else ""
+        for n, cut in enumerate(kept):
+            if cut.scope is None or cut.scope == names[i]:
+                found, found_issues = apply_cut(raw, cut, label, cut_notes[i])
+                cut_issues[i] += found_issues
+                if found:
+                    cut_found.add((n, i))
+    chosen = set(range(len(entries)))
+    if studies:
+        chosen, said = select_entries(names, [study_reads(raw) for raw, _ in entries], list(studies), source, verb)
+        if notes is not None:
+            notes += said
+        for item in sets + kept:
+            if item.scope is not None and names.index(item.scope) not in chosen:
+                line_issues.append((item.where, f"study {item.scope!r} is not selected (--study {', '.join(studies)}); "
+                                                f"add --study {item.scope} or drop this {item.flag}"))
+    for n, cut in enumerate(kept):
+        if not any((n, i) in cut_found for i in chosen if cut.scope in (None, names[i])):
+            if cut.scope is not None:
+                if names.index(cut.scope) in chosen:
+                    line_issues.append((cut.where, f"study {cut.scope!r} has no {cut.key}"))
+            else:
+                line_issues.append((cut.where, f"no {'selected ' if studies else ''}study has {cut.key}" if multi
+                                    else f"the study has no {cut.key}"))
+    if notes is not None:
+        notes += [note for i in sorted(chosen) for note in cut_notes[i]]
+    loaded, issues = [], []
     for i, (raw, lines) in enumerate(entries):
-        name = raw.get("study")
-        if only is not None and i != only:
-            names.append(name)
+        if i not in chosen or (only is not None and i != only):
             continue
         try:
-            studies.append(_load_one(raw, lines, source, path.parent, overrides, out_dir, names, entries))
+            study = _load_one(raw, lines, source, path.parent, out_dir, names[:i], entries, cut_issues[i])
+            study.index = i  # its place in the file (``only``)
+            loaded.append(study)
         except ConfigError as exc:
             issues += exc.issues
         except Exception as exc:  # noqa: BLE001 - a bug of ours; the user still gets file and message
             if os.environ.get("RTHS_DEBUG"):
                 raise
             issues.append((source, f"{INTERNAL_ERROR} ({type(exc).__name__}: {exc}); please report it"))
-        names.append(name)
     dup = {n for n in names if names.count(n) > 1}
     if dup:
         issues.append((source, f"study names must be unique in a file, found {sorted(dup)} more than once"))
+    issues += line_issues
     if issues:
         raise ConfigError(list(dict.fromkeys(issues)))
-    return studies
+    return loaded
 
 
-def _load_one(raw, lines, source, base_dir, overrides, out_dir, earlier, entries):
-    issues = _apply_overrides(raw, lines, overrides)
+def _load_one(raw, lines, source, base_dir, out_dir, earlier, entries, issues=()):
+    issues = list(issues)  # found before: the command line's cuts of this study
     kind = raw.get("kind", "tracking")
     if not isinstance(kind, str) or kind not in KINDS:
         where = _where(source, _line_of(lines, ("kind",)))
-        raise ConfigError([(f"{where}: kind", f"expected one of {', '.join(KINDS)}, found {kind!r}")])
+        raise ConfigError(issues + [(f"{where}: kind", f"expected one of {', '.join(KINDS)}, found {kind!r}")])
     refs = _RefContext(out_dir, earlier, entries)
     checked = raw
     if kind in RUN_KINDS:

@@ -32,12 +32,18 @@ UNION_TAGS = set(CONTROLLER_TYPES) | set(BUILTIN_SENSORS) | {"sine", "chirp", "c
 SET_LINE = "--set"  # marks a value that came from the command line
 
 
+def set_line(study=None):
+    """The mark of a ``--set`` value in a study's line map: :data:`SET_LINE`, or in a file with
+    ``studies:`` ``--set, study NAME``, the study it was applied to (scoped or not)."""
+    return SET_LINE if study is None else f"{SET_LINE}, study {study}"
+
+
 INTERNAL_ERROR = "rths could not check this config"
 
 
 def _where(source, line):
-    if line == SET_LINE:
-        return f"{source} (--set)"
+    if isinstance(line, str) and (line == SET_LINE or line.startswith(SET_LINE + ", ")):
+        return f"{source} ({line})"
     return f"{source}:{line}" if line else source
 
 

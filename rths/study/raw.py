@@ -1,13 +1,12 @@
 """Edits of the raw (parsed, not yet validated) config: defaults merged into studies,
-``--set`` overrides, controller types filled in from names."""
+``--set`` overrides (read and scoped by :mod:`rths.study.select`), controller types filled in
+from names."""
 
 import copy
 import re
 
 from ..controllers import CONTROLLER_TYPES
-from ..errors import ConfigError
-from .locations import SET_LINE
-from .yamlio import parse_scalar
+from .locations import set_line
 
 
 def _fill_controller_types(raw):
@@ -35,33 +34,23 @@ def set_dotted(data: dict, dotted: str, value):
 DOTTED_KEY = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.@-]*$")
 
 
-def _apply_overrides(raw, lines, overrides):
-    """Apply ``--set dotted.key=value`` items; each bad item is an issue naming it."""
-    issues = []
-    for item in overrides:
-        where = f"--set {item[:80]!r}"
-        if "=" not in item:
-            issues.append((where, "expected dotted.key=value"))
-            continue
-        key, value = (part.strip() for part in item.split("=", 1))
-        parts = key.split(".")
-        if not DOTTED_KEY.match(key) or any(not p for p in parts):
-            issues.append((where, f"expected a dotted key of names (e.g. controllers.proposed.kp), found {key!r}"))
-            continue
-        try:
-            parsed = parse_scalar(value, f"--set {key}")
-        except ConfigError as exc:
-            issues += exc.issues
-            continue
-        if key.startswith("sweep."):  # sweep keys are dotted themselves
-            if not isinstance(raw.get("sweep"), dict):
-                raw["sweep"] = {}
-            raw["sweep"][key[len("sweep."):]] = parsed
-            lines[("sweep", key[len("sweep."):])] = SET_LINE
-        else:
-            set_dotted(raw, key, parsed)
-            lines[tuple(parts)] = SET_LINE
-    return issues
+def _set_override(raw, lines, key, parsed, study=None):
+    """Set one checked ``--set`` key (``sweep.`` keys are dotted themselves), marked as the
+    command line's in ``lines`` (``study``: the study of a file with ``studies:`` it was applied to):
+    the value's own keys too (the file's lines under it are forgotten), and a mapping it made."""
+    if key.startswith("sweep."):
+        if not isinstance(raw.get("sweep"), dict):
+            raw["sweep"] = {}
+        raw["sweep"][key[len("sweep."):]] = parsed
+        parts = ("sweep", key[len("sweep."):])
+    else:
+        set_dotted(raw, key, parsed)
+        parts = tuple(key.split("."))
+    for p in [p for p in lines if len(p) > len(parts) and p[:len(parts)] == parts]:
+        del lines[p]
+    for n in range(1, len(parts)):
+        lines.setdefault(parts[:n], set_line(study))
+    lines[parts] = set_line(study)
 
 
 def _deep_merge(base, over):

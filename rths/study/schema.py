@@ -95,7 +95,8 @@ class ComparisonSpec(BaseModel):
     model_config = STRICT_MODEL
     indicators: Optional[list[str]] = Field(
         None, min_length=1, description="indicator columns (default: j2_nrms_pct, j3_peak_pct and, in vRTHS, "
-                                        "j4_nrms_floor1_pct, j7_peak_floor1_pct)")
+                                        "j4_nrms_floor1_pct and the floor-1 peak: j7_peak_floor1_pct, "
+                                        "j5_peak_floor1_pct in the silva2020 profile)")
     quantiles: list[float] = Field([0.5, 0.9, 0.95], min_length=1, description="quantiles, each in (0, 1)")
     bootstrap: int = Field(1000, ge=10, le=100_000, description="bootstrap resamples of the samples (seeded "
                                                                   "from the study seed)")
@@ -258,12 +259,21 @@ class VrthsSettings(BaseModel):
     bound_m: float = Field(1.0, gt=0, description="|floor displacement| beyond this is a divergence [m]")
     records: dict[str, RecordSpec] = Field(min_length=1)
     scaling: ScalingSpec = ScalingSpec(pga_g=[0.4])
-    pad_s: float = Field(0.0, ge=0, description="seconds of zero ground motion appended (free vibration)")
+    pad_s: float = Field(0.0, ge=0, description="seconds of zero ground motion appended (free vibration); with "
+                                                "the benchmark's partition, default: the protocol's (published 0, "
+                                                "rths 10)")
     duration_s: Optional[float] = Field(None, gt=0, description="part of each record used (default: all)")
     partition: Optional[Union[Literal["silva2020"], PartitionSpec]] = Field(
-        None, description="silva2020 (or {type: silva2020, m_e, k_e, zeta_e}): the RTHS benchmark's partition (NS = "
-                          "structure - specimen at DOF 1, the reference the whole linear structure); default: the "
-                          "seed paper's (the MR damper in the plant between the ground and floor 1)")
+        None, description="silva2020 (or {type: silva2020, specimen, force_delay_ticks, m_e, k_e, zeta_e}): the RTHS "
+                          "benchmark's partition (NS = structure - specimen at DOF 1, the reference the whole linear "
+                          "structure); default: the seed paper's (the MR damper in the plant between the ground and "
+                          "floor 1)")
+    protocol: Optional[Literal["published", "rths"]] = Field(
+        None, description="with the benchmark's partition: published (default), the benchmark as its code runs it "
+                          "(NS from each trial's drawn specimen, the force one sample late, no padding, both sensors' "
+                          "noise from one sequence); rths, rths's earlier choices (NS from the nominal specimen, the "
+                          "force at t_k, 10 s of zeros appended, independent noise). Each is a default of one switch: "
+                          "partition.specimen, partition.force_delay_ticks, pad_s, the band_limited_noise's streams")
 
     @field_validator("records")
     @classmethod
@@ -274,7 +284,7 @@ class VrthsSettings(BaseModel):
     @field_validator("partition")
     @classmethod
     def _partition_form(cls, v):
-        return PartitionSpec(type=v) if isinstance(v, str) else v  # the shorthand: the nominal specimen
+        return PartitionSpec(type=v) if isinstance(v, str) else v  # the shorthand: the published defaults
 
     @model_validator(mode="after")
     def _partition_fits(self):
@@ -283,7 +293,37 @@ class VrthsSettings(BaseModel):
             from ..structures import build_structure
 
             partition(build_structure(self.structure), self.partition)  # ValueError: the NS is no structure
+        elif self.protocol is not None:
+            raise ValueError(f"protocol: {self.protocol!r} is a protocol of the benchmark's partition; expected "
+                             f"vrths.partition: silva2020 with it, found no partition")
         return self
+
+
+def _protocol_defaults(data):
+    """The raw study with the switches its ``vrths.protocol`` sets filled in where the config leaves them
+    (the benchmark's partition only; :data:`rths.silva2020.PROTOCOL_DEFAULTS`): every run's parameters
+    then hold the switches' values, whichever way they were chosen."""
+    from ..silva2020 import PROTOCOL_DEFAULTS
+
+    v = data.get("vrths") if isinstance(data, dict) else None
+    if not isinstance(v, dict) or v.get("partition") is None:
+        return data
+    defaults = PROTOCOL_DEFAULTS.get(v.get("protocol") or "published")
+    if defaults is None:
+        return data  # the field's own validation names the bad protocol
+    v = dict(v)
+    part = {"type": v["partition"]} if isinstance(v["partition"], str) else v["partition"]
+    if isinstance(part, dict):
+        v["partition"] = {"specimen": defaults["specimen"], "force_delay_ticks": defaults["force_delay_ticks"], **part}
+    if "pad_s" not in v:
+        v["pad_s"] = defaults["pad_s"]
+    data = {**data, "vrths": v}
+    sensors = data.get("sensors")
+    if isinstance(sensors, list):
+        data["sensors"] = [{**x, "streams": defaults["noise_streams"]}
+                           if isinstance(x, dict) and x.get("type") == "band_limited_noise" and "streams" not in x else x
+                           for x in sensors]
+    return data
 
 
 class StudyConfig(_RunStudy):
@@ -300,10 +340,24 @@ class StudyConfig(_RunStudy):
         _check_names(v)
         return v
 
+    @model_validator(mode="before")
+    @classmethod
+    def _benchmark_protocol(cls, data):
+        return _protocol_defaults(data)
+
     @model_validator(mode="after")
     def _something_to_run(self):
         if not self.signals and self.vrths is None:
             raise ValueError("expected signals (prescribed displacements) or vrths (virtual RTHS), found neither")
+        return self
+
+    @model_validator(mode="after")
+    def _drawn_specimen_has_a_plant(self):
+        part = self.vrths.partition if self.vrths is not None else None
+        if part is not None and part.specimen == "drawn" and self.plant.model != "silva2020":
+            raise ValueError(f"vrths.partition.specimen: drawn takes the specimen out of the structure from each "
+                             f"run's physical specimen (plant.silva2020); the plant is model {self.plant.model!r}: "
+                             f"expected plant.model silva2020, or specimen: nominal")
         return self
 
 

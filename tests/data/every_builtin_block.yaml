@@ -12,6 +12,7 @@ defaults:
     pe: {order: 3, delay_ms: 12.0}
     kf_adc: {q: 4, theta0: [2.0, -1.5, 0.8, -0.3]}
     ats: {}
+    lead_pi: {}
 studies:
   - study: prescribed
     plant: {sensor_noise: {displacement_rms_m: 1.0e-6, force_rms_n: 5.0}}

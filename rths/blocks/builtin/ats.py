@@ -1,7 +1,9 @@
 """The adaptive time series (ATS) compensator of Chae, Kazemibidokhti and Ricles (2013) as a
-controller block (``controllers: {ats: {}}``; parameters :class:`rths.controllers.AtsController`).
+controller block (``controllers: {ats: {}}``; parameters :class:`rths.controllers.AtsController`),
+in two variants (``implementation``): ``chae2013``, the paper's, and ``openfresco``, OpenFresco's
+Simulink block (EXAMPLES/OneBayFrame/ControlSystem/HybridControllerD2D2.slx, "ATS compensator").
 
-Per tick k (f_s the loop rate, backward differences)::
+``chae2013``, per tick k (f_s the loop rate, backward differences)::
 
     xf_k, uf_k   the measured displacement and the command through the same low-pass filter
                  (Butterworth, analog design, ZOH-discretised: xf_k depends on d^m up to k-1)
@@ -12,6 +14,16 @@ Per tick k (f_s the loop rate, backward differences)::
                  clipped to its range
     command      d^c_k = a0 d_k + a1 (d_k - d_k-1) f_s + a2 (d_k - 2 d_k-1 + d_k-2) f_s^2
 
+``openfresco``: the same filters, xf'_k and command; otherwise::
+
+    xf''_k = (xf'_k - xf'_k-1) f_s          (Simulink's Discrete Derivative twice)
+    trigger      on at the first k with |xf_k| > threshold (the filtered d^m), latched; then every tick:
+    update       A_ls = G \\ b, the normal equations G = X'X, b = X'Y of the rows j = k-Nl+i SN,
+                 i SN < Nl (every SN-th of the Nl rows before k, oldest first; zeros before the start),
+                 by LU with partial pivoting, no scaling; a non-finite A_ls is the initial coefficients;
+                 a_i = A_ls_i, or a_i + sign(A_ls_i - a_i) mrc_i where |A_ls_i - a_i| > mrc_i (mrc per
+                 tick), then clipped to its range
+
 Histories: the command (``dff_m``) and (a0, a1, a2) after each tick (``xhat_1..3``).
 """
 
@@ -20,7 +32,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ...controllers import AtsController
-from ..kernels.ats import ls3
+from ..kernels.ats import gram3_skip, ls3, lu3_solve
 from ..kernels.controllers import ss_advance, ss_output
 from ..protocol import ControllerBlock
 from .controllers import CONTROLLER_HISTORIES
@@ -73,10 +85,12 @@ class AtsState(NamedTuple):
     sn: int  # ticks between updates
     nl: int  # rows of the window
     threshold: float
+    impl: int  # IMPL_CHAE2013 or IMPL_OPENFRESCO
     A: np.ndarray  # (3,) a0, a1, a2
+    A0: np.ndarray  # (3,) the initial a0, a1, a2 (openfresco: the fallback of a non-finite fit)
     lo: np.ndarray  # (3,) bounds
     hi: np.ndarray
-    max_step: np.ndarray  # (3,) mrc_i SN / f_s
+    max_step: np.ndarray  # (3,) the largest move of an update: chae2013 mrc_i SN / f_s, openfresco mrc_i
     Ad: np.ndarray  # the low-pass filter
     Bd: np.ndarray
     Cd: np.ndarray
@@ -96,21 +110,30 @@ class AtsState(NamedTuple):
     xhat_hist: np.ndarray  # (N, 3) a0, a1, a2 after each tick
 
 
+IMPL_CHAE2013 = 0
+IMPL_OPENFRESCO = 1
+IMPLEMENTATIONS = {"chae2013": IMPL_CHAE2013, "openfresco": IMPL_OPENFRESCO}
+
+
 def ats_setup(p: AtsController, ctx) -> AtsState:
     fs, N = float(ctx.fs), int(ctx.n_ticks)
     sn = max(1, int(round(p.update_interval_s * fs)))
     Ad, Bd, Cd = butterworth_zoh(p.filter_order, p.filter_cutoff_hz, fs)
     ranges = np.array([p.a0_range, p.a1_range, p.a2_range], dtype=np.float64)
+    impl = IMPLEMENTATIONS[p.implementation]
+    mrc = np.asarray(p.mrc, dtype=np.float64)
+    max_step = mrc * sn / fs if impl == IMPL_CHAE2013 else mrc.copy()  # per update: a rate per second / per tick
     z = np.zeros(N)
-    return AtsState(fs, fs * fs, sn, max(3, int(np.floor(p.window_s * fs))), float(p.threshold_m),
-                    np.array(p.initial, dtype=np.float64), ranges[:, 0].copy(), ranges[:, 1].copy(),
-                    np.asarray(p.mrc, dtype=np.float64) * sn / fs, Ad, Bd, Cd, np.zeros(len(Bd)), np.zeros(len(Bd)),
-                    np.zeros(len(Bd)), np.zeros(3), np.zeros((3, 4)), np.zeros(2, dtype=np.int64), z.copy(), z.copy(),
-                    z.copy(), z.copy(), z.copy(), z.copy(), z.copy(), np.zeros((N, 3)))
+    return AtsState(fs, fs * fs, sn, max(3, int(np.floor(p.window_s * fs))), float(p.threshold_m), impl,
+                    np.array(p.initial, dtype=np.float64), np.array(p.initial, dtype=np.float64),
+                    ranges[:, 0].copy(), ranges[:, 1].copy(), max_step, Ad, Bd, Cd, np.zeros(len(Bd)),
+                    np.zeros(len(Bd)), np.zeros(len(Bd)), np.zeros(3), np.zeros((3, 4)), np.zeros(2, dtype=np.int64),
+                    z.copy(), z.copy(), z.copy(), z.copy(), z.copy(), z.copy(), z.copy(), np.zeros((N, 3)))
 
 
 class AtsBlock(ControllerBlock):
-    """``ats``: the adaptive time series compensator (Chae et al. 2013)."""
+    """``ats``: the adaptive time series compensator (Chae et al. 2013; the paper's variant or
+    OpenFresco's)."""
 
     name = "ats"
     Params = AtsController
@@ -128,15 +151,33 @@ class AtsBlock(ControllerBlock):
         xf2 = s.xf[k - 2] if k >= 2 else 0.0
         s.xf[k] = xf
         s.xfd[k] = (xf - xf1) * s.fs
-        s.xfdd[k] = (xf - 2.0 * xf1 + xf2) * s.fs2
-        if s.trig[0] == 0 and abs(d[k]) > s.threshold:
-            s.trig[0] = 1
-            s.trig[1] = k
-        if s.trig[0] == 1 and k > s.trig[1] and (k - s.trig[1]) % s.sn == 0:
-            if ls3(s.xf, s.xfd, s.xfdd, s.uf, max(0, k - s.nl + 1), k + 1, s.work, s.fit) == 1:
+        if s.impl == IMPL_CHAE2013:
+            s.xfdd[k] = (xf - 2.0 * xf1 + xf2) * s.fs2
+            if s.trig[0] == 0 and abs(d[k]) > s.threshold:
+                s.trig[0] = 1
+                s.trig[1] = k
+            if s.trig[0] == 1 and k > s.trig[1] and (k - s.trig[1]) % s.sn == 0:
+                if ls3(s.xf, s.xfd, s.xfdd, s.uf, max(0, k - s.nl + 1), k + 1, s.work, s.fit) == 1:
+                    for i in range(3):
+                        move = min(max(s.fit[i] - s.A[i], -s.max_step[i]), s.max_step[i])
+                        s.A[i] = min(max(s.A[i] + move, s.lo[i]), s.hi[i])
+        else:  # IMPL_OPENFRESCO
+            xfd1 = s.xfd[k - 1] if k >= 1 else 0.0
+            s.xfdd[k] = (s.xfd[k] - xfd1) * s.fs
+            if s.trig[0] == 0 and abs(xf) > s.threshold:
+                s.trig[0] = 1
+                s.trig[1] = k
+            if s.trig[0] == 1:
+                gram3_skip(s.xf, s.xfd, s.xfdd, s.uf, k, s.nl, s.sn, s.work)
+                if lu3_solve(s.work, s.fit) == 0:
+                    for i in range(3):
+                        s.fit[i] = s.A0[i]
                 for i in range(3):
-                    move = min(max(s.fit[i] - s.A[i], -s.max_step[i]), s.max_step[i])
-                    s.A[i] = min(max(s.A[i] + move, s.lo[i]), s.hi[i])
+                    step = s.fit[i] - s.A[i]
+                    a = s.fit[i]
+                    if abs(step) > s.max_step[i]:
+                        a = s.A[i] + s.max_step[i] if step > 0.0 else s.A[i] - s.max_step[i]
+                    s.A[i] = min(max(a, s.lo[i]), s.hi[i])
         d1 = d[k - 1] if k >= 1 else 0.0
         d2 = d[k - 2] if k >= 2 else 0.0
         dc = s.A[0] * d[k] + s.A[1] * (d[k] - d1) * s.fs + s.A[2] * (d[k] - 2.0 * d1 + d2) * s.fs2

@@ -40,6 +40,11 @@ class ServoHydraulicBlock(PlantBlock):
         return s.x[3], damper_force(s.x[4], s.x[5], s.P)
 
     @staticmethod
+    def actuator(s):
+        # the hydraulic force on the piston, A p_L, and the piston's velocity
+        return s.P.A * s.x[2], s.x[4]
+
+    @staticmethod
     def step(s, k, dc):
         s.x[0], s.x[1], s.x[2], s.x[3], s.x[4], s.x[5] = plant_tick(
             s.x[0], s.x[1], s.x[2], s.x[3], s.x[4], s.x[5], dc, s.n_sub, s.h, s.P)
@@ -74,6 +79,11 @@ class IdealBlock(PlantBlock):
     @staticmethod
     def output(s):
         return s.x[3], damper_force(s.x[4], s.x[5], s.P)
+
+    @staticmethod
+    def actuator(s):
+        # an ideal actuator delivers the specimen's force; its velocity over the last tick
+        return damper_force(s.x[4], s.x[5], s.P), s.x[4]
 
     @staticmethod
     def step(s, k, dc):

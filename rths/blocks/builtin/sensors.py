@@ -38,7 +38,8 @@ class WhiteNoiseBlock(SensorBlock):
 class BandLimitedNoiseBlock(SensorBlock):
     """``{type: band_limited_noise}``: normal samples of RMS sqrt(power f_s) on d^m and the force
     (Simulink's band-limited white noise at the loop rate), from ``numpy.random.default_rng(seed)``:
-    the displacement's N samples, then the force's."""
+    the displacement's N samples, then the force's (``streams: independent``), or one sequence of N
+    scaled to each (``streams: shared``, the benchmark's model: both noise blocks share a seed)."""
 
     name = "band_limited_noise"
     Params = BandLimitedNoise
@@ -49,8 +50,9 @@ class BandLimitedNoiseBlock(SensorBlock):
         seed = params.seed if params.seed is not None else (ctx.seed if ctx.seed is not None else 0)
         rng = np.random.default_rng(seed)
         rd, rf = params.rms(ctx.fs)
-        nd = rd * rng.standard_normal(ctx.n_ticks)
-        nf = rf * rng.standard_normal(ctx.n_ticks)
+        z = rng.standard_normal(ctx.n_ticks)
+        nd = rd * z
+        nf = rf * (z if params.streams == "shared" else rng.standard_normal(ctx.n_ticks))
         return NoiseState(nd, nf)
 
     @staticmethod

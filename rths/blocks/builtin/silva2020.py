@@ -3,7 +3,8 @@ transfer system with control-structure interaction and force saturation, driving
 (Silva et al. 2020; :mod:`rths.silva2020`), RK4 sub-stepped with the command held.
 
 Its output is (x, f): the true specimen displacement and the force m_e x'' + c_e x' + k_e x of the
-plant's own states (the saturated actuator force)."""
+plant's own states (the saturated actuator force); ``actuator`` gives the actuator's force F before its
+saturation and the velocity x', which ``plant.capacity`` checks."""
 
 from typing import NamedTuple
 
@@ -47,6 +48,12 @@ class Silva2020Block(PlantBlock):
     @staticmethod
     def output(s):
         return s.x[3], specimen_force(s.x[2], s.x[3], s.x[4], s.P)
+
+    @staticmethod
+    def actuator(s):
+        # the actuator's force before its saturation (|F| reaches the limit exactly when the output
+        # saturates at it: the benchmark's capacity check) and the specimen's velocity
+        return s.x[2], s.x[4]
 
     @staticmethod
     def step(s, k, dc):
