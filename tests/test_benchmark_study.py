@@ -190,11 +190,14 @@ def test_the_shipped_benchmark_configs_expand_to_the_issue_grid():
     assert ident.config.identification.input == "held"
     cfg = bench.config
     assert cfg.sample_rate_hz == 4096 and cfg.vrths.partition.type == "silva2020"
-    assert cfg.vrths.scaling.factor == [0.4] and cfg.vrths.pad_s == 10
-    assert set(cfg.controllers) == {"none", "im", "pe", "kf_adc", "aem_ac", "proposed", "ats"}
-    assert len(bench.runs) == 7 * 4 * 3 * 21 * 2  # x both criteria profiles
+    assert cfg.vrths.scaling.factor == [0.4] and cfg.vrths.pad_s == 0 and cfg.vrths.protocol == "published"
+    assert (cfg.vrths.partition.specimen, cfg.vrths.partition.force_delay_ticks) == ("drawn", 1)
+    assert cfg.sensors[0].streams == "shared" and cfg.plant.capacity.force_n == 8900.0
+    assert set(cfg.controllers) == {"none", "lead_pi", "im", "pe", "kf_adc", "aem_ac", "proposed", "ats",
+                                    "ats_openfresco"}
+    assert len(bench.runs) == 9 * 4 * 3 * 21 * 2  # x both criteria profiles
     sims = {str(sorted((k, str(v)) for k, v in r["params"].items() if k != "indicators")) for r in bench.runs}
-    assert len(sims) == 7 * 4 * 3 * 21
+    assert len(sims) == 9 * 4 * 3 * 21
     assert {r["axes"]["vrths.structure.benchmark_case"] for r in bench.runs} == {1, 2, 3, 4}
     assert {r["axes"]["trial"] for r in bench.runs} == set(range(21))
     [single] = load_studies(example_path("benchmark/identification"))

@@ -29,7 +29,7 @@ from rths.json_schema import config_schema, schema_text
 from rths.study.yamlio import load_with_lines
 
 cli = CliRunner()
-EXPECTED_EXAMPLES = ["baseline", "quickstart", "benchmark/identification", "benchmark/silva2020",
+EXPECTED_EXAMPLES = ["baseline", "quickstart", "benchmark/identification", "benchmark/silva2020", "benchmark/table3",
                      "paper/error_model_size", "paper/experiments", "paper/identification", "paper/im_order",
                      "paper/kf_initial", "paper/prescribed", "paper/vrths", "robust/monte_carlo", "robust/sensitivity",
                      "tune/proposed_gains"]

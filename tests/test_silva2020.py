@@ -25,6 +25,7 @@ HERE = Path(__file__).resolve().parent
 FS = 4096.0
 NOMINAL = Silva2020Params()
 PLANT = PlantParams(model="silva2020")
+SATURATING = PlantParams(model="silva2020", capacity={"force_n": None})  # the saturation alone, no capacity stop
 
 
 def freq_response(num, den, f_hz):
@@ -90,7 +91,7 @@ def test_block_is_the_exact_discretisation_below_saturation_and_its_gain_and_pha
 
 def test_block_against_its_twin_with_saturation(rng):
     p = Silva2020Params(k_e=1.3e6, a3=2.0)
-    plant = PlantParams(model="silva2020", silva2020=p.model_dump())
+    plant = PlantParams(model="silva2020", silva2020=p.model_dump(), capacity={"force_n": None})
     n = 3000
     u = np.cumsum(rng.normal(0, 4e-4, n))  # a random walk: reaches the 8900 N saturation
     res = simulate_tracking(u, FS, plant=plant, substeps=3)
@@ -111,9 +112,9 @@ def test_substep_accuracy_under_saturation():
     # a 12 mm, 5 Hz held sine saturates the force; against 64 sub-steps (the README's figures)
     t = np.arange(int(4 * FS)) / FS
     u = 0.012 * np.sin(2 * np.pi * 5 * t)
-    ref = simulate_tracking(u, FS, plant=PLANT, substeps=64)
+    ref = simulate_tracking(u, FS, plant=SATURATING, substeps=64)
     assert np.abs(ref.force).max() == pytest.approx(8900, rel=1e-12)
-    err = {n: np.abs(simulate_tracking(u, FS, plant=PLANT, substeps=n).dm - ref.dm).max() / np.abs(ref.dm).max()
+    err = {n: np.abs(simulate_tracking(u, FS, plant=SATURATING, substeps=n).dm - ref.dm).max() / np.abs(ref.dm).max()
            for n in (1, 2, 4)}
     assert err[2] < 5e-5 and err[4] < err[2] < err[1]
 
@@ -159,7 +160,7 @@ def test_ideal_loop_reproduces_the_reference_to_round_off():
     floors are the whole structure's to round-off (the ground load -M iota a_g, the force's sign and
     DOF, the NS and reference recursions)."""
     frame = benchmark_case(1)
-    spec = PartitionSpec(type="silva2020", m_e=0.0, zeta_e=0.0, k_e=1.19e6)
+    spec = PartitionSpec(type="silva2020", specimen="nominal", force_delay_ticks=0, m_e=0.0, zeta_e=0.0, k_e=1.19e6)
     ag = _ag()
     ns, _ = partition(frame, spec)
     rec = frame_recursion(ns, FS, "cdm", float(ag[0]), ground_mass=frame.M)
@@ -186,10 +187,11 @@ def test_partitioned_ns_matches_its_twin_and_the_reference_is_the_linear_structu
     import naive
 
     frame = benchmark_case(2)
-    spec = PartitionSpec(type="silva2020")
+    spec = PartitionSpec(type="silva2020", force_delay_ticks=0)  # the unit delay: tests/test_benchmark_published.py
     ag = _ag(3.0)
     ns, _ = partition(frame, spec)
-    res = simulate_vrths(frame, ag, FS, NoneController(type="none"), PLANT, 2, "zoh", 1.0, partition=spec)
+    res = simulate_vrths(frame, ag, FS, NoneController(type="none"), SATURATING, 2, "zoh", 1.0, partition=spec)
+    assert res.status == "ok"
     twin = naive.NaiveFrame(ns.M, ns.C, ns.K, FS, "zoh", ag[0], ground_mass=frame.M)
     floors = []
     for k in range(len(ag)):
@@ -292,7 +294,8 @@ def test_benchmark_compositions_in_lanes_equal_their_single_loops(rng):
         prepared = []
         for i in range(3):
             p = PlantParams(model="silva2020", silva2020={"k_e": float(1.19e6 + 5e4 * rng.standard_normal()),
-                                                          "a3": float(3.3 + 1.3 * rng.standard_normal())})
+                                                          "a3": float(3.3 + 1.3 * rng.standard_normal())},
+                            capacity={"force_n": None})  # whole histories to compare
             sensors = [BandLimitedNoise(type="band_limited_noise", seed=i), Converter(type="converter")]
             prepared.append(prepare_vrths(frame, ag, FS, ctrl, p, 2, "zoh", 1.0, None, sensors,
                                           PartitionSpec(type="silva2020")))
@@ -318,7 +321,8 @@ def test_the_vectorised_plant_lanes_equal_single_runs_with_saturation_and_mixed_
         sil = {"k_e": float(1.19e6 + 5e4 * rng.standard_normal()), "b1": float(425 + 3.3 * rng.standard_normal())}
         if i in (3, 17):  # in the first block and the last, one lane with its own sub-steps
             sil["substeps"] = 3
-        plant = PlantParams(model="silva2020", silva2020=sil, stroke_limit=0.004 if i == 12 else 1.0)
+        plant = PlantParams(model="silva2020", silva2020=sil, stroke_limit=0.004 if i == 12 else 1.0,
+                            capacity={"force_n": None})  # the saturation is what this tests
         prepared.append(prepare_tracking(d, FS, NoneController(type="none"), plant, 2))
     out = run_lanes(prepared)
     assert [loop.lanes for loop in out] == [8] * 16 + [2, 2]  # lane calls, not each run alone

@@ -21,7 +21,6 @@ What is measured:
 import json
 import math
 import os
-from pathlib import Path
 from unittest import mock
 
 import numpy as np
@@ -178,17 +177,19 @@ def test_load_record_samples_at_the_given_or_default_rate():
 
 def test_validation_names_the_field():
     cases = [
-        ({"type": "chirp", "f0_hz": -1, "f1_hz": 10, "duration_s": 5}, ("chirp", "f0_hz"), "greater than or equal to 0"),
+        ({"type": "chirp", "f0_hz": -1, "f1_hz": 10, "duration_s": 5}, ("chirp", "f0_hz"),
+         "greater than or equal to 0"),
         ({"type": "chirp", "f0_hz": 0.1, "f1_hz": 0, "duration_s": 5}, ("chirp", "f1_hz"), "greater than 0"),
         ({"type": "chirp", "f0_hz": 0.1, "f1_hz": 10, "duration_s": 0}, ("chirp", "duration_s"), "greater than 0"),
-        ({"type": "chirp", "f0_hz": 0.1, "f1_hz": 10, "duration_s": 1e9}, ("chirp", "duration_s"), "less than or equal"),
+        ({"type": "chirp", "f0_hz": 0.1, "f1_hz": 10, "duration_s": 1e9}, ("chirp", "duration_s"),
+         "less than or equal"),
         ({"type": "chirp", "f0_hz": 0.1, "f1_hz": 2e5, "duration_s": 5}, ("chirp", "f1_hz"), "less than or equal"),
         ({"type": "chirp", "f0_hz": 0.1, "f1_hz": 10, "duration_s": 5, "target_time_s": -1}, ("chirp", "target_time_s"),
          "greater than 0"),
         ({"type": "chirp", "f0_hz": 0.1, "f1_hz": 10, "duration_s": 5, "target_time_s": 1e-9}, ("chirp",),
          "target_time_s: the frequency reaches 4.95e+10 Hz at duration_s = 5 s"),
-        ({"type": "chirp", "f0_hz": 0.1, "f1_hz": 10, "duration_s": 5, "amplitude_m_s2": 0}, ("chirp", "amplitude_m_s2"),
-         "greater than 0"),
+        ({"type": "chirp", "f0_hz": 0.1, "f1_hz": 10, "duration_s": 5, "amplitude_m_s2": 0},
+         ("chirp", "amplitude_m_s2"), "greater than 0"),
         ({"type": "chirp", "f0_hz": 0.1, "f1_hz": 10, "duration_s": float("inf")}, ("chirp", "duration_s"), "finite"),
         ({"type": "chirp", "f0_hz": 0.1, "f1_hz": 10}, ("chirp", "duration_s"), "required"),
         ({"type": "chirp", "f0_hz": 0.1, "f1_hz": 10, "duration_s": 5, "frequency_hz": 2}, ("chirp", "frequency_hz"),
@@ -335,9 +336,9 @@ JUNK = st.one_of(st.none(), st.booleans(), st.integers(-10**30, 10**30), st.floa
 
 
 def _mostly(good, *rare):
-    """``good`` nine times in ten, else one of ``rare`` (default: anything)."""
+    """``good`` 19 times in 20, else one of ``rare`` (default: anything)."""
     rare = rare or (JUNK,)
-    return st.integers(0, 9).flatmap(lambda i: good if i else st.one_of(*rare))
+    return st.integers(0, 19).flatmap(lambda i: good if i else st.one_of(*rare))
 
 
 def _number(low, high):
@@ -347,11 +348,15 @@ def _number(low, high):
     return _mostly(st.one_of(st.floats(low, high), st.integers(int(low), int(high))), edge, JUNK)
 
 
+def _positive(high):
+    return _number(0.01, high)  # plausible values above 0 (0 itself is one of the edges)
+
+
 FIELDS = {
-    "chirp": {"f0_hz": _number(0, 100), "f1_hz": _number(0, 100), "duration_s": _number(0, 200),
-              "target_time_s": _number(0, 200), "amplitude_m_s2": _number(0, 10),
+    "chirp": {"f0_hz": _number(0, 100), "f1_hz": _positive(100), "duration_s": _positive(200),
+              "target_time_s": _positive(200), "amplitude_m_s2": _positive(10),
               "name": _mostly(st.none() | st.text(max_size=8))},
-    "sine": {"frequency_hz": _number(0, 100), "amplitude_m_s2": _number(0, 10), "duration_s": _number(0, 200),
+    "sine": {"frequency_hz": _positive(100), "amplitude_m_s2": _positive(10), "duration_s": _positive(200),
              "name": _mostly(st.none() | st.text(max_size=8))},
 }
 
@@ -359,7 +364,7 @@ FIELDS = {
 @st.composite
 def analytic_input(draw):
     kind = draw(st.sampled_from(["chirp", "sine"]))
-    raw = {"type": draw(st.sampled_from([kind] * 8 + ["file", None, 3]))}
+    raw = {"type": draw(_mostly(st.just(kind), st.sampled_from(["file", "synthetic", "chirp", "sine", None, 3])))}
     for key, values in FIELDS[kind].items():
         if draw(st.integers(0, 19)):  # each key present most of the time
             raw[key] = draw(values)
@@ -370,7 +375,8 @@ def analytic_input(draw):
 
 @PROPS
 @given(raw=analytic_input(), fs=st.one_of(st.floats(0.01, 5000.0), st.sampled_from([1024.0, 4096.0])),
-       scaling=st.one_of(st.floats(0.01, 2.0).map(lambda v: {"pga_g": v}), st.floats(-3, 3).map(lambda v: {"factor": v})))
+       scaling=st.one_of(st.floats(0.01, 2.0).map(lambda v: {"pga_g": v}),
+                         st.floats(-3, 3).map(lambda v: {"factor": v})))
 def test_any_input_validates_or_is_refused_by_our_errors(raw, fs, scaling):
     try:
         spec = RECORD.validate_python(raw)
@@ -382,6 +388,8 @@ def test_any_input_validates_or_is_refused_by_our_errors(raw, fs, scaling):
         event("refused")
         return
     assert isinstance(spec, (ChirpRecordSpec, SineRecordSpec))
+    if isinstance(spec, ChirpRecordSpec):  # the frequency is bounded over the whole record, past T too
+        assert np.max(np.abs(spec.instantaneous_frequency_hz([0.0, spec.duration_s]))) <= MAX_ANALYTIC_FREQUENCY_HZ
     # sampled at a rate: finite samples, or our ValueError (too few / too many samples) naming duration_s
     with mock.patch.object(analytic, "MAX_ANALYTIC_SAMPLES", 200_000):
         try:
@@ -414,7 +422,7 @@ vrths:
 """
 
 
-@settings(PROPS, max_examples=int(os.environ.get("RTHS_FUZZ_EXAMPLES", "60")))
+@settings(PROPS, max_examples=int(os.environ.get("RTHS_FUZZ_EXAMPLES", "100")))
 @given(raw=analytic_input())
 def test_any_input_in_a_config_loads_or_raises_config_error(tmp_path_factory, raw):
     folder = tmp_path_factory.mktemp("cfg")
@@ -432,4 +440,7 @@ def test_any_input_in_a_config_loads_or_raises_config_error(tmp_path_factory, ra
     assert {r["signal"] for r in study.runs} == {"dis", "r@0.4x"}
     for r in study.runs:
         rec = r["params"]["vrths"]["record"] if "vrths" in r["params"] else r["params"]["signal"]["record"]
-        assert rec == {k: v for k, v in RECORD.validate_python(raw).model_dump(mode="json").items()}
+        # every field of the input in the run's parameters (the name as YAML reads it: it folds line breaks)
+        expected = RECORD.validate_python(raw).model_dump(mode="json")
+        assert {k: v for k, v in rec.items() if k != "name"} == {k: v for k, v in expected.items() if k != "name"}
+        assert (rec["name"] is None) == (expected["name"] is None)
