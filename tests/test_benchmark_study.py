@@ -156,6 +156,8 @@ def test_identify_the_benchmark_plant_and_run_every_controller_from_it(tmp_path)
               aem_ac: {nominal: {from: "study:ident", order: 3}, spacing: 4}
               proposed: {nominal: {from: "study:ident", order: 3}, spacing: 4}
               ats: {}
+              ats_openfresco: {type: ats, implementation: openfresco}
+              lead_pi: {}
         """)
     res = cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "out"), "-q"])
     assert res.exit_code == 0, res.output
@@ -166,14 +168,28 @@ def test_identify_the_benchmark_plant_and_run_every_controller_from_it(tmp_path)
     models = pd.read_parquet(tmp_path / "out" / "ident" / "nominal_models.parquet").set_index("order")
     assert models.loc[3, "fit_pct"] > 99.0 and models.loc[3, "status"] == "ok"
     df = pd.read_parquet(tmp_path / "out" / "bench" / "indicators.parquet")
-    assert len(df) == 7 * 2 * 2 and (df.status == "ok").all(), df[["controller", "status", "message"]]
-    assert set(df.controller) == {"none", "im", "pe", "kf_adc", "aem_ac", "proposed", "ats"}
+    assert len(df) == 9 * 2 * 2
+    assert set(df.controller) == {"none", "im", "pe", "kf_adc", "aem_ac", "proposed", "ats", "ats_openfresco",
+                                  "lead_pi"}
+    # under the published protocol the uncompensated loop (the plant's 25 ms and the unit delay against
+    # the specimen's stiffness) is unstable: its actuator force reaches the 8900 N capacity, and the
+    # run is a result with that status, not an error
+    none = df[(df.controller == "none") & (df.trial == 0)]
+    assert (none.status == "force_capacity").all() and none.capacity_limit.eq(8900.0).all()
+    assert (none.capacity_value.abs() >= 8900.0).all() and none.fail_time_s.between(5.0, 10.0).all()
+    assert df[df.controller == "none"].status.isin(["ok", "force_capacity"]).all()  # the draw: within 9 s or not
+    # kf_adc's taps amplify the LVDT noise until the force saturates (README, "The RTHS benchmark"): the
+    # benchmark refuses those runs too
+    assert (df[df.controller == "kf_adc"].status == "force_capacity").all()
+    others = df[~df.controller.isin(["none", "kf_adc"])]
+    assert (others.status == "ok").all(), others[["controller", "status", "message"]]
     assert sorted(df.trial.unique()) == [0, 1] and set(df["indicators.profile"]) == {"silva2020", "seed"}
     assert df.loc[df.trial == 0, "plant.silva2020.k_e"].eq(1.19e6).all()
     nominal = df[(df.trial == 0) & (df["indicators.profile"] == "silva2020")].set_index("controller")
-    # the model-based compensators remove the 25 ms delay that the uncompensated loop shows
-    for c in ("im", "aem_ac", "proposed", "ats"):
-        assert nominal.loc[c, "j2_nrms_pct"] < nominal.loc["none", "j2_nrms_pct"] / 5, c
+    # the compensators remove the 25 ms delay: J1 within 2 samples, J2 a few per cent
+    for c in ("im", "aem_ac", "proposed", "ats", "ats_openfresco", "lead_pi"):
+        assert nominal.loc[c, "j1_delay_ms"] <= 2e3 / 4096 or c == "lead_pi", c
+        assert nominal.loc[c, "j2_nrms_pct"] < 15.0, c
     run = json.loads(next((tmp_path / "out" / "bench" / "runs").glob("*.json")).read_text())
     pe = [json.loads(p.read_text()) for p in (tmp_path / "out" / "bench" / "runs").glob("*.json")]
     pe = [r for r in pe if r["params"]["controller"]["type"] == "pe"]

@@ -15,7 +15,8 @@ Matching runs (on their identity)
     1. ``run_id`` (the hash of a configured run's study, case and controller names and sweep
        point) is the key: the same id on both sides is the same configured run.
     2. The runs left over on each side (ids of another rths version) are paired on their
-       *identifying columns*: every column that is not an indicator (``j<N>_...``, ``ate_...``)
+       *identifying columns*: every column that is not an indicator (``j<N>_...``, ``ate_...``,
+       ``capacity_...``)
        and not a status or measurement column (``run_id``, ``status``, ``fail_time_s``,
        ``message``, ``wall_s``, ``kernel_s``), i.e. study, signal, record, pga_g, controller and
        the sweep-axis columns.
@@ -26,7 +27,8 @@ Matching runs (on their identity)
     one whose indicators pass anyway passes, with a note.
 
 Comparing a matched run
-    Every indicator column (``j<N>_...`` and ``ate_...``, from either side) with
+    Every indicator column (``j<N>_...``, ``ate_...`` and a capacity run's ``capacity_limit`` and
+    ``capacity_value``, from either side) with
     ``|result - baseline| <= atol + rtol * |baseline|``. Defaults: ``j1_delay_ms`` within one
     controller sample, ``atol = 1000 / f_s`` ms, ``rtol = 0`` (f_s from the run's
     ``runs/<run_id>.json`` params ``sample_rate_hz``, else the Parquet metadata ``rths.config``,
@@ -75,7 +77,7 @@ MAX_OFFENDERS = 20
 SLACK = 1e-9
 """Relative slack on every bound: a J1 shift of exactly one sample is not failed by rounding."""
 
-INDICATOR_PATTERN = re.compile(r"^(j\d+_|ate_)")
+INDICATOR_PATTERN = re.compile(r"^(j\d+_|ate_|capacity_)")  # capacity_*: a capacity run's limit and value
 NON_IDENTIFYING = frozenset({"run_id", "status", "fail_time_s", "message", "traceback", *MEASUREMENT_COLUMNS})
 CLOSING_LINE = re.compile(r"^(\d+) passed, (\d+) failed$")
 
