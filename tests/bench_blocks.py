@@ -5,7 +5,9 @@
   f = k_e x;
 * :class:`NsPredictor`: a controller that runs its own copy of the numerical substructure's
   recursion on the force it measures and commands the NS's next floor-1 displacement, so that
-  with the ideal actuator the specimen is where the NS is at every tick (no lag).
+  with the ideal actuator the specimen is where the NS is at every tick (no lag);
+* :class:`ReplayPlant`: x_k = a given sequence, whatever the command: a controller runs open loop
+  on given d and d^m (its parameters are that sequence, an array).
 """
 
 from typing import NamedTuple
@@ -116,3 +118,27 @@ class NsPredictor(ControllerBlock):
         # the NS's own step with the force it will be given: its next floor-1 displacement
         frame_step(s.Phi, s.Psi, s.ga, s.gf, s.y, s.y_prev, s.y_next, s.ag[k], f)
         return s.y[0]
+
+
+class ReplayState(NamedTuple):
+    x: np.ndarray  # (N,) the measured displacement to give at each tick
+    tick: np.ndarray  # (1,) int64
+
+
+class ReplayPlant(PlantBlock):
+    """x_k = the given sequence at tick k, whatever the command (the controller runs open loop)."""
+
+    name = "replay"
+    State = ReplayState
+
+    @staticmethod
+    def setup(params, ctx):
+        return ReplayState(np.ascontiguousarray(params, dtype=np.float64), np.zeros(1, dtype=np.int64))
+
+    @staticmethod
+    def output(s):
+        return s.x[s.tick[0]], 0.0
+
+    @staticmethod
+    def step(s, k, dc):
+        s.tick[0] = k + 1

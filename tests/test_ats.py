@@ -6,7 +6,6 @@ window); what each identifies on a gain-and-delay plant; its filter and its sett
 
 import math
 from pathlib import Path
-from typing import NamedTuple
 
 import numpy as np
 import pytest
@@ -17,12 +16,13 @@ import naive
 from rths.blocks.builtin.ats import AtsBlock, butterworth_zoh
 from rths.blocks.compose import Composition
 from rths.blocks.kernels.ats import gram3_skip, lu3_solve
-from rths.blocks.protocol import Context, PlantBlock
+from rths.blocks.protocol import Context
 from rths.blocks.run import run_composition
 from rths.blocks.user import resolve_block
 from rths.controllers import AtsController
 from rths.plant import PlantParams
 from rths.simulate import simulate_tracking
+from bench_blocks import ReplayPlant
 
 HERE = Path(__file__).resolve().parent
 
@@ -140,30 +140,7 @@ def test_bounds_and_the_rate_limit_hold():
 
 
 # ---------------------------------------------------------------- open loop: a plant that replays d^m
-
-
-class ReplayState(NamedTuple):
-    x: np.ndarray  # (N,) the measured displacement to give at each tick
-    tick: np.ndarray  # (1,) int64
-
-
-class ReplayPlant(PlantBlock):
-    """x_k = the given d^m_k, whatever the command (the controller runs open loop)."""
-
-    name = "replay_ats"
-    State = ReplayState
-
-    @staticmethod
-    def setup(params, ctx):
-        return ReplayState(np.ascontiguousarray(params, dtype=np.float64), np.zeros(1, dtype=np.int64))
-
-    @staticmethod
-    def output(s):
-        return s.x[s.tick[0]], 0.0
-
-    @staticmethod
-    def step(s, k, dc):
-        s.tick[0] = k + 1
+# (bench_blocks.ReplayPlant: x_k = the given d^m, whatever the command)
 
 
 def open_loop(spec, fs, d, dm):

@@ -7,7 +7,6 @@ config errors."""
 import math
 import textwrap
 from fractions import Fraction
-from typing import NamedTuple
 
 import numpy as np
 import pytest
@@ -18,7 +17,7 @@ from typer.testing import CliRunner
 from rths.blocks.builtin import BUILTIN
 from rths.blocks.builtin.lead_pi import LeadPiBlock, lead_pi_setup
 from rths.blocks.compose import Composition
-from rths.blocks.protocol import Context, PlantBlock
+from rths.blocks.protocol import Context
 from rths.blocks.run import run_composition
 from rths.cli import app
 from rths.controllers import LeadPiController
@@ -26,35 +25,13 @@ from rths.indicators import tracking_indicators
 from rths.plant import PlantParams
 from rths.sensors import BandLimitedNoise, Converter
 from rths.simulate import simulate_tracking
+from bench_blocks import ReplayPlant
 
 LEAD_NUM, LEAD_DEN = [50.8316, 8570.40], [1.0, 8570.40]
 
 
 # ---------------------------------------------------------------- open loop: a plant that replays d^m
-
-
-class ReplayState(NamedTuple):
-    x: np.ndarray  # (N,) the measured displacement to give at each tick
-    tick: np.ndarray  # (1,) int64
-
-
-class ReplayPlant(PlantBlock):
-    """x_k = the given sequence at tick k, whatever the command (the controller runs open loop)."""
-
-    name = "replay"
-    State = ReplayState
-
-    @staticmethod
-    def setup(params, ctx):
-        return ReplayState(np.ascontiguousarray(params, dtype=np.float64), np.zeros(1, dtype=np.int64))
-
-    @staticmethod
-    def output(s):
-        return s.x[s.tick[0]], 0.0
-
-    @staticmethod
-    def step(s, k, dc):
-        s.tick[0] = k + 1
+# (bench_blocks.ReplayPlant: x_k = the given d^m, whatever the command)
 
 
 def open_loop(spec, fs, d, dm):
