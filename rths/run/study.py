@@ -57,13 +57,15 @@ class RunCounts:
     recomputed: int = 0  # a stored result that was stale (parameters, code), an error, or unreadable
     failed: int = 0  # rows with status error after this invocation
     diverged: int = 0
+    capacity: int = 0  # rows that ended at the actuator's capacity (force_capacity, stroke_capacity, ...)
     unreadable: list = field(default_factory=list)  # run files that were corrupt or truncated
 
     def line(self, name=None):
         head = f"{name}: " if name else ""
         return (f"{head}{self.total} runs: {self.reused} reused, {self.computed} computed, "
                 f"{self.recomputed} recomputed (stale), {self.failed} failed"
-                + (f", {self.diverged} diverged" if self.diverged else ""))
+                + (f", {self.diverged} diverged" if self.diverged else "")
+                + (f", {self.capacity} at the actuator's capacity" if self.capacity else ""))
 
 
 @dataclass
@@ -223,6 +225,7 @@ def compute_runs(study, root, jobs: int = 1, progress=None, executor: str = "aut
         rows.append(row)
     counts.failed = sum(row["status"] == "error" for row in rows)
     counts.diverged = sum(row["status"] == "diverged" for row in rows)
+    counts.capacity = sum(str(row["status"]).endswith("_capacity") for row in rows)
     return rows, counts, code
 
 
