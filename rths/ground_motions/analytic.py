@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from .motion import GroundMotion, grid_count
+from .motion import GroundMotion, grid_count, rate_and_padding
 from .synthetic import MAX_SYNTHETIC_SAMPLES
 
 MAX_ANALYTIC_DURATION_S = MAX_SYNTHETIC_SAMPLES * 0.005
@@ -84,12 +84,7 @@ def on_grid(gm: GroundMotion, fs: float, duration_s=None, pad_s: float = 0.0) ->
     ValueError
         ``gm`` is not on the grid k / fs, or ``duration_s``/``pad_s`` out of range.
     """
-    fs = float(fs)
-    if not (math.isfinite(fs) and fs > 0):
-        raise ValueError(f"fs: expected a positive sample rate [Hz], found {fs!r}")
-    pad_s = float(pad_s)
-    if not (math.isfinite(pad_s) and pad_s >= 0):
-        raise ValueError(f"pad_s: expected seconds >= 0, found {pad_s!r}")
+    fs, pad_s = rate_and_padding(fs, pad_s)
     if not np.array_equal(gm.t, np.arange(len(gm), dtype=np.float64) / fs):
         raise ValueError(f"record {gm.name!r}: expected samples at t_k = k / {fs:g} Hz (an analytic record "
                          f"sampled at the loop's rate)")

@@ -124,6 +124,17 @@ def grid_count(duration_s: float, fs: float) -> int:
     return int(math.floor(float(duration_s) * float(fs) + GRID_TOL)) + 1
 
 
+def rate_and_padding(fs, pad_s):
+    """(fs, pad_s) as floats, checked: a positive sample rate [Hz] and seconds of zeros >= 0."""
+    fs = float(fs)
+    if not (math.isfinite(fs) and fs > 0):
+        raise ValueError(f"fs: expected a positive sample rate [Hz], found {fs!r}")
+    pad_s = float(pad_s)
+    if not (math.isfinite(pad_s) and pad_s >= 0):
+        raise ValueError(f"pad_s: expected seconds >= 0, found {pad_s!r}")
+    return fs, pad_s
+
+
 def resample(gm: GroundMotion, fs: float, duration_s: Optional[float] = None, pad_s: float = 0.0) -> np.ndarray:
     """The record linearly interpolated onto ``t_k = k / fs`` (model-spec 4.4), zeros appended.
 
@@ -146,12 +157,7 @@ def resample(gm: GroundMotion, fs: float, duration_s: Optional[float] = None, pa
         Ground acceleration [m/s^2], float64, with T the duration used. At the record's own
         sample times that land on the grid the values are the record's.
     """
-    fs = float(fs)
-    if not (math.isfinite(fs) and fs > 0):
-        raise ValueError(f"fs: expected a positive sample rate [Hz], found {fs!r}")
-    pad_s = float(pad_s)
-    if not (math.isfinite(pad_s) and pad_s >= 0):
-        raise ValueError(f"pad_s: expected seconds >= 0, found {pad_s!r}")
+    fs, pad_s = rate_and_padding(fs, pad_s)
     t = gm.t - gm.t[0]
     end = float(t[-1])
     T = end if duration_s is None else float(duration_s)
