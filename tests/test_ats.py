@@ -72,7 +72,7 @@ def test_block_equals_its_plain_python_twin(fs, rng):
 def test_identifies_the_inverse_gain_and_the_delay(fs, gain, delay_s):
     delay = int(round(delay_s * fs))
     tau = delay / fs
-    # slow enough that the second-order series fits x(t + tau) (a1 = sin(w tau) / w is within 0.5 %
+    # slow enough that the second-order series fits x(t + tau) (a1 = sin(w tau) / w is 0.56-0.90 % short
     # of tau at 1.5 Hz; at 4 Hz it is 4 % short)
     d = chirp(fs, 30.0, f1=1.5)
     res = simulate_tracking(d, fs, AtsController(type="ats"), gain_delay(gain, delay))
