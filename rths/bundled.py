@@ -102,3 +102,43 @@ def _builtin_names(node):
     elif isinstance(node, list):
         for v in node:
             yield from _builtin_names(v)
+
+
+# ----------------------------------------------------------------------------------------------
+# stored baselines: the results of a bundled example, shipped for `rths check`
+
+BASELINES_PACKAGE_DIR = "data/baselines"
+"""``rths/data/baselines/NAME/``: the stored results of the bundled example NAME (one folder per
+study), which ``rths check RESULTS --baseline example:NAME`` compares with."""
+
+
+def baselines_dir() -> Path:
+    """The folder of the shipped baselines (inside the installed package)."""
+    return Path(str(resources.files("rths"))) / BASELINES_PACKAGE_DIR
+
+
+def baseline_names() -> list:
+    """The bundled examples that ship with their results as a baseline (``baseline``)."""
+    root = baselines_dir()
+    return sorted(p.name for p in root.iterdir() if p.is_dir()) if root.is_dir() else []
+
+
+def resolve_baseline(arg) -> Path:
+    """A ``--baseline`` argument as a folder: ``example:NAME`` -> the stored results of example
+    NAME shipped with rths (``rths/data/baselines/NAME/``); anything else as given.
+
+    Raises
+    ------
+    ConfigError
+        ``example:NAME`` with no shipped baseline; the message lists those there are.
+    """
+    text = str(arg)
+    if not text.startswith(EXAMPLE_PREFIX):
+        return Path(arg)
+    name = text[len(EXAMPLE_PREFIX):].strip().removesuffix(SUFFIX)
+    names = baseline_names()
+    if name not in names:  # only a listed name becomes a path
+        raise ConfigError([(f"--baseline {text}", f"no baseline ships with rths for {name!r}: expected "
+                                                  + (", ".join(EXAMPLE_PREFIX + n for n in names) or "none")
+                            + " (or a results folder)")])
+    return baselines_dir() / name

@@ -12,6 +12,7 @@ from rich.table import Table
 
 from . import __version__
 from .commands.loading import check_out as _check_out, load as _load
+from .commands.output import DataOutput, check_format, console as wide_console
 from .errors import RthsError
 from .results.layout import SELECTION_FILE
 
@@ -44,11 +45,23 @@ def _fmt(v, digits=3):
 FLOOR1_COLUMNS = ("j4_nrms_floor1_pct", "j5_peak_floor1_pct", "j7_peak_floor1_pct")
 
 
-def _summary(df, axes, console):
-    table = Table(title="indicators", show_lines=False)
+def _floor1_columns(df):
     # the floor-1 global indicators when the study has vRTHS runs
     # (the floor-1 peak is J7 in the seed profile, J5 in the benchmark's silva2020 profile)
-    globals_ = [c for c in FLOOR1_COLUMNS if c in df.columns and (c != "j5_peak_floor1_pct" or df[c].notna().any())]
+    return [c for c in FLOOR1_COLUMNS if c in df.columns and (c != "j5_peak_floor1_pct" or df[c].notna().any())]
+
+
+def _shown(df, axes):
+    """The indicator table's rows as ``rths run`` prints them, for ``--format csv|json``: its
+    columns under their Parquet names (run_id and study first), every row, every digit."""
+    cols = ["run_id", "study", "signal", "controller", *axes, "status", "j1_delay_ms", "j2_nrms_pct",
+            "j3_peak_pct", *_floor1_columns(df)]
+    return df[[c for c in dict.fromkeys(cols) if c in df.columns]]
+
+
+def _summary(df, axes, console):
+    table = Table(title="indicators", show_lines=False)
+    globals_ = _floor1_columns(df)
     heads = {"j4_nrms_floor1_pct": "J4 [%]", "j5_peak_floor1_pct": "J5 [%]", "j7_peak_floor1_pct": "J7 [%]"}
     for col in ["signal", "controller", *axes, "status", "J1 [ms]", "J2 [%]", "J3 [%]", *[heads[c] for c in globals_]]:
         table.add_column(escape(col), justify="right" if col.startswith("J") else "left", no_wrap=True)
@@ -73,16 +86,28 @@ def run(
     local_workers: Annotated[Optional[int], typer.Option(
         "--local-workers", min=1, help="start a Dask LocalCluster of N workers on 127.0.0.1")] = None,
     fresh: Annotated[bool, typer.Option("--fresh", help="recompute every run, whatever is stored")] = False,
+    capacity_ok: Annotated[bool, typer.Option(
+        "--capacity-ok", help="runs that ended at the actuator's capacity (force_capacity, stroke_capacity, "
+                              "velocity_capacity) do not make the exit code 1 (they are counted all the same)")] = False,
+    format_: Annotated[str, typer.Option(
+        "--format", help="table (rich, default) | csv | json: the indicator table's rows on stdout, every "
+                         "row and digit; progress, summaries and the last lines on stderr")] = "table",
 ):
     """Run the studies of a config and write DIR/<study>/; a stored run is reused only if the
     same parameters and code computed it.
 
-    The last line of each study counts reused, computed, recomputed (stale) and failed runs.
+    The last line of each study counts reused, computed, recomputed (stale) and failed runs
+    (with --fresh: computed fresh).
 
     A file with several studies (``studies:``) runs them in order, so that a study can use an
     earlier one's results (``{from: study:NAME}``); ``--study NAME`` runs that one (and the ones
     it reads from), ``--set NAME.key=value`` sets its value only, ``--only KEY=NAME,...`` keeps
     only those entries of a mapping (README, "Config reference").
+
+    Exit code: 0 when every run of the invocation ended ok; 1 when any did not (error, diverged,
+    or at the actuator's capacity unless --capacity-ok), or an identification fit is not usable,
+    or a tune study's best trial has runs not ok; 2 on bad input (the config, --out, a block),
+    with nothing run; 130 when interrupted. Every run runs whatever the others do.
     """
     if executor not in ("auto", "serial", "processes", "dask"):
         typer.echo(f"--executor: expected auto, serial, processes or dask, found {executor!r}", err=True)
@@ -93,6 +118,7 @@ def run(
     if executor == "dask" and scheduler and local_workers:
         typer.echo("--executor dask: give --scheduler ADDRESS or --local-workers N, not both", err=True)
         raise typer.Exit(code=2)
+    data = DataOutput(check_format(format_))
     exec_opts = {"executor": executor, "scheduler": scheduler, "local_workers": local_workers, "fresh": fresh}
     studies = _load(config, set_, out, studies=study_, cuts=only_)
     if _AS_COMMAND:  # before any kernel is imported; a library caller keeps its engine
@@ -106,36 +132,56 @@ def run(
 
         pool = process_pool(jobs)  # one pool for every study of the file: its start-up is paid once
         exec_opts = dict(exec_opts, executor="processes", pool=pool)
+    counts, problems = [], []  # every run study's RunCounts; what else did not end ok (fits, tune studies)
     try:
+        data.start()  # --format csv|json: stdout holds the rows alone, the rest goes to stderr
         for study in studies:
             if study.deferred:  # its references to earlier studies can be read now
                 study = _load(config, set_, out, only=study.index, studies=study_, cuts=only_)[0]
             if study.kind == "identify":
-                _identify(study, out, quiet)
+                problems += _identify(study, out, quiet)
             elif study.kind == "tune":
                 from .commands.tune import tune_one
 
-                tune_one(study, out, jobs, quiet, fresh)
+                problems += [p for p in [tune_one(study, out, jobs, quiet, fresh)] if p]
             else:
-                _run_one(study, out, jobs, quiet, exec_opts)
+                counts.append(_run_one(study, out, jobs, quiet, exec_opts, data))
+        failed = _closing(studies, counts, problems, capacity_ok)
+        data.stop()
+        data.emit()
     except KeyboardInterrupt:
         typer.echo(f"interrupted: every finished run is stored under {out}; the same command resumes", err=True)
         raise typer.Exit(code=130) from None
     finally:
+        data.stop()
         if pool is not None:
             pool.shutdown(cancel_futures=True)
+    if failed:
+        raise typer.Exit(code=1)
+
+
+def _closing(studies, counts, problems, capacity_ok=False) -> bool:
+    """Print the invocation's last line when it ran several studies (the runs of all, counted as
+    each study's line counts them, then what else did not end ok); whether the exit code is 1."""
+    from .run.study import RunCounts
+
+    if len(studies) > 1:
+        total = sum(counts, RunCounts())
+        wide_console().print(total.line(f"{len(studies)} studies") + "".join(f"; {p}" for p in problems),
+                             markup=False, highlight=False)
+    return bool(problems) or any(c.not_ok(capacity=not capacity_ok) for c in counts)
 
 
 MAX_FAILED_SHOWN = 50  # runs not ok printed one per line (a Monte Carlo study may have thousands)
 
 
-def _run_one(study, out, jobs, quiet, exec_opts=None):
+def _run_one(study, out, jobs, quiet, exec_opts=None, data=None):
     from .results.tables import summarize
     from .run.study import run_study
 
     exec_opts = exec_opts or {}
     err = Console(stderr=True)
-    out_console = Console()
+    out_console = wide_console()  # not a terminal: every column, never cut at 80
     if quiet:
         outcome = run_study(study, out, jobs, **exec_opts)
     else:
@@ -150,15 +196,20 @@ def _run_one(study, out, jobs, quiet, exec_opts=None):
     df, counts = outcome.table, outcome.counts
     failed = df[df["status"] != "ok"]
     axes = study.config.axes
+    if data is not None:
+        data.add(_shown(df, axes))
     if not quiet:
-        if len(df) <= 40:
+        if len(df) <= 40 and not (data is not None and data.wanted):  # --format csv|json: those rows are the data
             _summary(df, axes, out_console)
         c = study.config
-        sampled = {*(c.perturb.params if c.perturb is not None else ()), "seed",
-                   *(c.sensitivity.params if study.kind == "sensitivity" else ())} if c.perturb is not None \
-            or study.kind == "sensitivity" else set()
+        from .results.paired import sample_columns, trials_of
+
+        sampled = {*sample_columns(c), *(c.sensitivity.params if study.kind == "sensitivity" else ())}
         shown = [a for a in axes if a not in sampled]  # over the plant samples, not per sample
-        summary = summarize(df, shown)
+        frame = df
+        if c.perturb is not None and c.perturb.include_nominal:  # the nominal trial apart from the draws
+            frame, shown = df.assign(trials=trials_of(df)), [*shown, "trials"]
+        summary = summarize(frame, shown)
         if (summary["n_runs"] > 1).any():
             _grouped(summary, shown, out_console)
         out_console.print(f"{len(df)} runs, {len(failed)} not ok -> {out / study.name / 'indicators.parquet'}",
@@ -183,6 +234,7 @@ def _run_one(study, out, jobs, quiet, exec_opts=None):
     for path in counts.unreadable:
         err.print(f"{path}: unreadable or failed its checksum; recomputed", markup=False, highlight=False)
     out_console.print(counts.line(study.name), markup=False, highlight=False)
+    return counts
 
 
 def _grouped(summary, axes, console):
@@ -200,9 +252,12 @@ def _grouped(summary, axes, console):
 
 
 def _identify(study, out, quiet):
+    """Run an identification study and print its fits; returns what did not end ok (a fit that
+    is not usable: ``["NAME: order 4 unstable (not usable)"]``), printed last."""
+    from .identification.results import USABLE
     from .run.study import run_identify_study
 
-    console = Console()
+    console = wide_console()
     ident = study.config.identification
     if not quiet:
         what = f"measured data {ident.data.path}" if ident.data is not None else "open-loop chirp"
@@ -213,8 +268,17 @@ def _identify(study, out, quiet):
     except RthsError as exc:  # a measured file that cannot be read
         typer.echo(str(exc), err=True)
         raise typer.Exit(code=2) from None
-    if quiet:
-        return
+    bad = [f for f in fits if f.status not in USABLE]
+    problems = [f"{study.name}: {len(fits)} fits, " + ", ".join(f"order {f.order} {f.status}" for f in bad)
+                + " (not usable)"] if bad else []
+    if not quiet:
+        _print_identification(study, out, fits, summary, console)
+    for problem in problems:
+        console.print(problem, markup=False, highlight=False)
+    return problems
+
+
+def _print_identification(study, out, fits, summary, console):
     table = Table(title="nominal models  G0 = b0 / (s^n + ... + a0)")
     for col in ["order", "b0", "denominator", "fit %", "FRF err %", "status"]:
         table.add_column(col, no_wrap=col != "denominator")
@@ -251,7 +315,10 @@ def identify(
         "--study", help="the identification study of a multi-study file")] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no summary")] = False,
 ):
-    """Identify the plant: nominal models of order 1-4, the 2 Hz delay, x0 and KF-ADC theta0."""
+    """Identify the plant: nominal models of order 1-4, the 2 Hz delay, x0 and KF-ADC theta0.
+
+    Exit code: 0; 1 when a fit asked for is not usable (a status other than ok or weak: a study that
+    takes that order is refused), its orders and statuses in the last line; 2 on bad input."""
     studies = _load(config, set_, out, studies=[study_] if study_ else None)
     if len(studies) != 1:
         typer.echo(f"{config}: expected one identification study, found {len(studies)} studies "
@@ -262,14 +329,33 @@ def identify(
         typer.echo(f"{config}: kind: expected identify for `rths identify`, found {study.kind!r} "
                    f"(use `rths run`)", err=True)
         raise typer.Exit(code=2)
-    _identify(study, out, quiet)
+    if _identify(study, out, quiet):  # a fit that is not usable
+        raise typer.Exit(code=1)
 
 
 @app.command()
 def validate(config: ConfigArg, set_: SetOpt = None, study_: StudyOpt = None, only_: OnlyOpt = None):
-    """Check a config and list the runs it expands to; runs nothing."""
+    """Check a config and list the runs it expands to; runs nothing.
+
+    A user's block is checked too: its functions' source when the config is loaded, and, for
+    each composition of blocks of the study that holds one, its per-tick functions compiled on
+    the types of the composition's first run (docs/extending.md). Exit 2 on any problem, each
+    named at the block's file and line.
+    """
+    from .run.block_check import check_study_blocks
+
+    problems = []
     for study in _load(config, set_, studies=study_, cuts=only_, verb="validating"):
-        _validate_one(config, study)
+        found = check_study_blocks(study)
+        if not found:  # a study whose blocks do not compile is not said to be valid
+            _validate_one(config, study)
+        problems += found
+    for problem in problems:
+        typer.echo(problem, err=True)
+    if problems:
+        n = len(problems)
+        typer.echo(f"{config}: {n} problem{'s' if n != 1 else ''} in its blocks; nothing was run", err=True)
+        raise typer.Exit(code=2)
 
 
 def _validate_one(config, study):

@@ -137,6 +137,8 @@ def read_displacement_csv(path: Path):
     """Read (time [s], displacement [m]) from a two-column CSV; errors name file and line."""
     path = Path(path)
     if not path.is_file():
+        if path.is_dir():
+            raise InputFileError(path, "expected a CSV file of time_s, displacement_m, found a folder")
         raise InputFileError(path, "file not found (expected a CSV of time_s, displacement_m)")
     try:
         text = path.read_bytes().decode("utf-8-sig")

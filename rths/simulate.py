@@ -5,6 +5,7 @@ controller and sensor settings to blocks and wraps the loop's histories as a res
 """
 
 from dataclasses import dataclass, field
+from typing import Optional
 
 import numpy as np
 
@@ -88,6 +89,7 @@ class TrackingResult:
     histories: dict = field(default_factory=dict)
     capacity_limit: float = float("nan")  # the capacity limit reached (a capacity status), in its SI unit
     capacity_value: float = float("nan")  # the actuator's force, position or velocity that reached it
+    x_true: Optional[np.ndarray] = None  # the true piston position where a sensor measures (else it is dm)
     n_ticks: int = field(init=False)
 
     def __post_init__(self):
@@ -118,7 +120,8 @@ def result_fields(loop, fs):
     return dict(fs=fs, d=loop.d[:n], dc=loop.dc[:n], dm=loop.dm[:n], force=loop.force[:n], dff=fixed["dff_m"],
                 da=fixed["da_m"], dfb=fixed["dfb_m"], xhat=xhat, status=STATUS_WORDS[loop.status], reason=reason,
                 fail_time_s=float("nan") if loop.status == STATUS_OK else n / fs, kernel_s=loop.kernel_s,
-                histories=hist, capacity_limit=loop.capacity_limit, capacity_value=loop.capacity_value)
+                histories=hist, capacity_limit=loop.capacity_limit, capacity_value=loop.capacity_value,
+                x_true=None if loop.x_true is None else loop.x_true[:n])
 
 
 @dataclass

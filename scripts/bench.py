@@ -562,7 +562,7 @@ def main():
     # blocks' files, so a stale entry should be impossible: checked against the fresh compile
     stale = not np.array_equal(dm_nb, dm_cold, equal_nan=True)
     if stale:
-        cache_state += ", STALE: differs from a fresh compile; delete rths/blocks/kernels/__pycache__"
+        cache_state += ", STALE: differs from a fresh compile; delete the kernel cache (`rths cache` shows where)"
     if status != 0 or k_stop != n_ticks:
         sys.exit(f"kernel stopped early: status {status} at tick {k_stop}")
 

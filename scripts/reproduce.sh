@@ -12,7 +12,8 @@ start=$(date +%s)
 rths identify example:paper/identification --out "$OUT" --quiet          # Sec. 3.2, Table 4
 for cfg in prescribed vrths kf_initial im_order error_model_size experiments; do
   echo "== example:paper/$cfg"
-  rths run "example:paper/$cfg" --out "$OUT" --jobs "$JOBS" --quiet        # Secs. 3.3-3.4, 4.2-4.4
+  # exit 1: some runs did not end ok (rows of the tables and figures all the same); 2: bad input
+  rths run "example:paper/$cfg" --out "$OUT" --jobs "$JOBS" --quiet || [ $? -eq 1 ]   # Secs. 3.3-3.4, 4.2-4.4
 done
 
 rths plot "$OUT"

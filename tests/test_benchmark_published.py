@@ -338,7 +338,7 @@ def test_a_capacity_run_is_a_row_and_the_sweep_goes_on(tmp_path):
         """))
     out = tmp_path / "res"
     r = cli.invoke(app, ["run", str(cfg), "--out", str(out), "-q"])
-    assert r.exit_code in (0, 1), r.output
+    assert r.exit_code == 1, r.output  # a run at the capacity is not ok (--capacity-ok: 0, tests/test_failures.py)
     assert " ".join(r.output.split()).endswith("cap: 2 runs: 0 reused, 2 computed, 0 recomputed (stale), 0 failed, "
                                                "1 at the actuator's capacity"), r.output  # (the console wraps at 80)
     df = pd.read_parquet(out / "cap" / "indicators.parquet").set_index("signal")

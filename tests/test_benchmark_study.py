@@ -160,7 +160,7 @@ def test_identify_the_benchmark_plant_and_run_every_controller_from_it(tmp_path)
               lead_pi: {}
         """)
     res = cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "out"), "-q"])
-    assert res.exit_code == 0, res.output
+    assert res.exit_code == 1, res.output  # runs at the actuator's capacity (below): not ok
     import json
 
     summary = json.loads((tmp_path / "out" / "ident" / "summary.json").read_text())

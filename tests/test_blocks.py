@@ -221,7 +221,7 @@ def test_a_block_that_fails_mid_run_is_a_row_naming_it_and_the_others_stay(tmp_p
     _good_block(tmp_path)
     cfg = write(tmp_path, "s.yaml", GOOD.replace("g: 1.0}", f"g: 1.0, {params}}}"))
     res = invoke("run", cfg, "--out", tmp_path / "out", "-q")
-    assert res.exit_code == 0, res.output
+    assert res.exit_code == 1, res.output  # the run not ok
     df = table(tmp_path / "out", "users").set_index("controller")
     assert df.loc["im", "status"] == "ok" and df.loc["im", "j2_nrms_pct"] > 0
     assert df.loc["mine", "status"] == status and message in df.loc["mine", "message"], df.loc["mine", "message"]
@@ -275,6 +275,7 @@ class Quantiser(SensorBlock):
     """An ADC on d^m: steps of `lsb_m`."""
 
     name = "quantiser"
+    role = "measurement"
 
     class Params(BlockParams):
         lsb_m: float = Field(1e-6, gt=0)

@@ -47,3 +47,60 @@ def test_cache_of_a_folder_that_does_not_exist_yet(tmp_path):
     res = _rths(["cache", "--clean"], tmp_path / "none")
     assert res.returncode == 0, res.stderr
     assert "stale    0 folders" in res.stdout and "removed 0 folders" in res.stdout
+
+
+def _rths_default(args, tmp_path, **extra):
+    """``rths ARGS`` with neither cache variable set, HOME (and XDG_CACHE_HOME) in tmp_path."""
+    env = {k: v for k, v in os.environ.items() if k not in ("RTHS_NUMBA_CACHE_DIR", "NUMBA_CACHE_DIR", "XDG_CACHE_HOME")}
+    env.update(HOME=str(tmp_path / "home"), **extra)
+    return subprocess.run([sys.executable, "-m", "rths", *args], env=env, capture_output=True, text=True, timeout=120)
+
+
+def test_cache_is_in_the_user_cache_folder_unless_rths_numba_cache_dir_says(tmp_path):
+    from pathlib import Path
+
+    import rths
+
+    home = tmp_path / "home"
+    res = _rths_default(["cache"], tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.splitlines()[0] == f"kernel cache: {home / '.cache' / 'rths'}  (the user's cache folder; " \
+                                         "RTHS_NUMBA_CACHE_DIR=DIR puts it in DIR)"
+    res = _rths_default(["cache"], tmp_path, XDG_CACHE_HOME=str(tmp_path / "xdg"))
+    assert res.stdout.splitlines()[0].startswith(f"kernel cache: {tmp_path / 'xdg' / 'rths'}  (the user's")
+    res = _rths_default(["cache"], tmp_path, RTHS_NUMBA_CACHE_DIR=str(tmp_path / "mine"),
+                        NUMBA_CACHE_DIR=str(tmp_path / "numba"))
+    assert res.stdout.splitlines()[0] == f"kernel cache: {tmp_path / 'mine'}  (from $RTHS_NUMBA_CACHE_DIR)"
+    res = _rths_default(["cache"], tmp_path, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
+    assert res.stdout.splitlines()[0] == f"kernel cache: {tmp_path / 'numba'}  (from $NUMBA_CACHE_DIR)"
+    # a run from the user's cache: the compiled kernels land there, nothing in the package
+    probe = "from rths.blocks import kernels; print(kernels.CACHE_DIR)"
+    env = {k: v for k, v in os.environ.items() if k not in ("RTHS_NUMBA_CACHE_DIR", "NUMBA_CACHE_DIR", "XDG_CACHE_HOME")}
+    out = subprocess.run([sys.executable, "-c", probe], env=dict(env, HOME=str(home)), capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert Path(out).parent == home / ".cache" / "rths"
+    assert Path(rths.__file__).resolve().parent not in Path(out).parents
+    assert not home.exists()  # `rths cache` and the import create nothing
+
+
+def test_user_cache_dir_follows_each_platform():
+    from rths.blocks.kernels import user_cache_dir
+
+    assert user_cache_dir("rths", "linux", {}, "/home/me") == "/home/me/.cache/rths"
+    assert user_cache_dir("rths", "linux", {"XDG_CACHE_HOME": "/var/cache/me"}, "/home/me") == "/var/cache/me/rths"
+    assert user_cache_dir("rths", "linux", {"XDG_CACHE_HOME": "rel/cache"}, "/home/me") == "/home/me/.cache/rths"
+    assert user_cache_dir("rths", "freebsd14", {}, "/home/me") == "/home/me/.cache/rths"
+    assert user_cache_dir("rths", "darwin", {"XDG_CACHE_HOME": "/x"}, "/Users/me") == "/Users/me/Library/Caches/rths"
+    assert user_cache_dir("rths", "win32", {"LOCALAPPDATA": r"C:\Users\me\AppData\Local"}, r"C:\Users\me") \
+        == r"C:\Users\me\AppData\Local\rths\Cache"
+    assert user_cache_dir("rths", "win32", {}, r"C:\Users\me") == r"C:\Users\me\AppData\Local\rths\Cache"
+    assert "rths-cache" in user_cache_dir("rths", "linux", {}, "~")  # no home folder: the temporary folder
+
+
+def test_the_suite_keeps_its_own_cache():
+    """tests/conftest.py sets RTHS_NUMBA_CACHE_DIR (.pytest_cache/rths-numba/) when neither cache
+    variable is set, so the suite never fills the user's cache folder unless told to."""
+    from rths.blocks import kernels
+
+    chosen = os.environ.get("RTHS_NUMBA_CACHE_DIR") or os.environ.get("NUMBA_CACHE_DIR")
+    assert chosen and kernels.CACHE_BASE == chosen

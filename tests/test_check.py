@@ -1,4 +1,5 @@
-"""``rths check``: results against the stored baseline (results/baselines/, example:baseline, i.e. rths/examples/baseline.yaml).
+"""``rths check``: results against the stored baseline (``--baseline example:baseline``, shipped as package data in
+rths/data/baselines/baseline/: the results of example:baseline, i.e. rths/examples/baseline.yaml).
 
 The command is exercised through a local typer app with ``register(app)`` (the main CLI wires it
 separately). A perturbed controller gain changes the run ids of the ``proposed`` runs only; the
@@ -25,7 +26,7 @@ from rths.results import check as chk
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = example_path("baseline")
-STORED = ROOT / "results" / "baselines"
+STORED = ROOT / "rths" / "data" / "baselines" / "baseline"
 STUDIES = ("baseline", "baseline_vrths")
 ONE_SAMPLE_MS = 1000 / 1024
 cli = CliRunner()
@@ -123,6 +124,53 @@ def test_baseline_subset_passes_against_stored_baseline(fresh):
     assert res.exit_code == 0, res.output
     assert closing(res) == f"{expected} passed, 0 failed"
     assert "Traceback" not in res.output
+
+
+def test_the_shipped_baseline_is_example_baseline_and_package_data(fresh):
+    import tomllib
+
+    from rths.bundled import baseline_names, resolve_baseline
+
+    assert baseline_names() == ["baseline"] and resolve_baseline("example:baseline") == STORED
+    res = check(fresh, "--baseline", "example:baseline")
+    assert res.exit_code == 0, res.output
+    assert closing(res) == "16 passed, 0 failed"
+    # a wheel holds what package-data names: every file of the baseline must match a pattern
+    patterns = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]["rths"]
+    pkg = ROOT / "rths"
+    shipped = {p for pattern in patterns for p in pkg.glob(pattern) if p.is_file()}
+    files = {p for p in STORED.parent.rglob("*") if p.is_file()}
+    assert len(files) == 21 and files <= shipped, sorted(map(str, files - shipped))
+
+
+def test_example_baselines_are_read_only_and_named(fresh, tmp_path):
+    res = check(fresh, "--baseline", "example:baseline", "--update")
+    assert res.exit_code == 2 and "rths/data/baselines/baseline" in res.output, res.output
+    res = check(fresh, "--baseline", "example:quickstart")
+    assert res.exit_code == 2 and "expected example:baseline" in res.output, res.output
+    assert "Traceback" not in res.output
+
+
+def test_the_readme_check_example_runs_from_any_folder(tmp_path):
+    """The README's line, as written but for the /tmp/bl folder, from an empty folder with the
+    installed `rths` command: it needs nothing of the clone."""
+    import os
+    import re
+    import subprocess
+    import sys
+
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    lines = re.findall(r"^rths run example:baseline --out /tmp/bl -q && rths check /tmp/bl --baseline \S+$", readme,
+                       re.M)
+    assert lines == ["rths run example:baseline --out /tmp/bl -q && rths check /tmp/bl --baseline example:baseline"]
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    command = lines[0].replace("/tmp/bl", str(tmp_path / "bl"))
+    env = dict(os.environ, PATH=os.path.dirname(sys.executable) + os.pathsep + os.environ.get("PATH", ""))
+    res = subprocess.run(["bash", "-c", command], cwd=elsewhere, env=env, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert res.stdout.rstrip("\n").splitlines()[-1] == "16 passed, 0 failed"
+    assert not any(elsewhere.iterdir())  # nothing written where it ran
 
 
 def test_report_api_on_identical_results(fresh):

@@ -201,7 +201,7 @@ def test_diverging_run_is_a_row_not_a_crash(tmp_path):
           proposed: {kp: 2.0, ki: 1.0, integral: raw}
         """)
     res = invoke("run", cfg, "--out", tmp_path / "out")
-    assert res.exit_code == 0, res.output
+    assert res.exit_code == 1, res.output  # a run not ok: the command says so (the others still ran)
     df = pd.read_parquet(tmp_path / "out" / "unstable" / "indicators.parquet").set_index("controller")
     assert df.loc["im", "status"] == "ok"
     assert df.loc["proposed", "status"] == "diverged"
@@ -284,7 +284,82 @@ def test_tracking_error_bound_ends_an_oscillating_run(tmp_path):
           proposed: {spacing: 5, integral: raw, kp: 1.0, ki: 0.5}
           im: {}
         """)
-    assert invoke("run", cfg, "--out", tmp_path / "out", "-q").exit_code == 0
+    assert invoke("run", cfg, "--out", tmp_path / "out", "-q").exit_code == 1  # the diverged run
     df = pd.read_parquet(tmp_path / "out" / "osc" / "indicators.parquet").set_index("controller")
     assert df.loc["proposed", "status"] == "diverged" and "error_limit" in df.loc["proposed", "message"]
     assert 0 < df.loc["proposed", "fail_time_s"] < 20 and df.loc["im", "status"] == "ok"
+
+
+# ----------------------------------------------------------------------------------------------
+# what `rths run` prints off a terminal, and --format csv | json
+
+SHOWN = ["run_id", "study", "signal", "controller", "controllers.proposed.kp", "status", "j1_delay_ms",
+         "j2_nrms_pct", "j3_peak_pct"]
+
+
+@pytest.fixture(scope="module")
+def small_runs(tmp_path_factory):
+    """SMALL (8 runs, a sweep axis: a table 86 characters wide) run once, to print again."""
+    base = tmp_path_factory.mktemp("small_runs")
+    cfg = write(base, SMALL)
+    res = invoke("run", cfg, "--out", base / "out", "-q")
+    assert res.exit_code == 0, res.output
+    return cfg, base / "out"
+
+
+def test_off_a_terminal_the_table_is_whole(small_runs):
+    cfg, out = small_runs
+    res = invoke("run", cfg, "--out", out)  # CliRunner's stdout is not a terminal
+    assert res.exit_code == 0, res.output
+    assert "…" not in res.output  # rich's ellipsis of a cropped cell
+    table = [line for line in res.stdout.splitlines() if line.startswith("┃ signal")]
+    assert len(table) == 1
+    heads = [h.strip() for h in table[0].strip("┃").split("┃")]
+    assert heads == ["signal", "controller", "controllers.proposed.kp", "status", "J1 [ms]", "J2 [%]", "J3 [%]"]
+    assert len(table[0]) > 80  # wider than the 80 columns it was cut to
+    df = pd.read_parquet(out / "small" / "indicators.parquet")
+    for v in df["j3_peak_pct"]:  # the last column, every row, to the digits the table shows
+        assert f" {v:.3f} " in res.stdout
+    assert res.stdout.rstrip("\n").splitlines()[-1] == "small: 8 runs: 8 reused, 0 computed, 0 recomputed (stale), 0 failed"
+
+
+def test_format_csv_is_the_table_rows_with_every_digit(small_runs):
+    import io
+
+    cfg, out = small_runs
+    res = invoke("run", cfg, "--out", out, "--format", "csv")
+    assert res.exit_code == 0, res.output
+    exact = {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}  # pandas 3's default
+    got = pd.read_csv(io.StringIO(res.stdout), dtype={"run_id": str}, **exact)
+    want = pd.read_parquet(out / "small" / "indicators.parquet")
+    assert list(got.columns) == SHOWN
+    pd.testing.assert_frame_equal(got, want[SHOWN], check_dtype=False)  # every row, every bit of every float
+    # stdout is the CSV alone: the progress, the summaries and the last line are on stderr
+    assert "8 runs: 8 reused" in res.stderr and "mean (standard deviation)" in res.stderr
+    assert "reused" not in res.stdout
+
+
+def test_format_json_is_the_same_rows(small_runs):
+    cfg, out = small_runs
+    res = invoke("run", cfg, "--out", out, "--format", "json", "-q")
+    assert res.exit_code == 0, res.output
+    rows = json.loads(res.stdout)
+    want = pd.read_parquet(out / "small" / "indicators.parquet")[SHOWN]
+    assert len(rows) == len(want) == 8 and all(list(r) == SHOWN for r in rows)
+    for r, (_, w) in zip(rows, want.iterrows()):
+        for c in SHOWN:
+            assert (r[c] is None) if pd.isna(w[c]) else r[c] == w[c], (c, r[c], w[c])
+    assert invoke("run", cfg, "--out", out, "--format", "xml").exit_code == 2
+
+
+def test_data_output_of_several_tables_is_one_table_of_their_columns():
+    import io
+
+    from rths.commands.output import DataOutput
+
+    data = DataOutput("csv")
+    data.add(pd.DataFrame({"study": ["a"], "j2_nrms_pct": [1.5]}))
+    data.add(pd.DataFrame({"study": ["b"], "kp": [2.0], "j2_nrms_pct": [float("nan")]}))
+    buf = io.StringIO()
+    data.emit(buf)
+    assert buf.getvalue() == "study,j2_nrms_pct,kp\na,1.5,\nb,,2.0\n"

@@ -97,7 +97,7 @@ def test_kf_adc_divergence_is_a_row(tmp_path):
           pe: {delay_ms: 21.5}
         """))
     res = cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "out"), "-q"])
-    assert res.exit_code == 0, res.output
+    assert res.exit_code == 1, res.output  # kf_adc's run diverges
     import pandas as pd
 
     df = pd.read_parquet(tmp_path / "out" / "runaway" / "indicators.parquet").set_index("controller")

@@ -1,168 +1,49 @@
 """Property-based fuzzing of the config loader: every mutant of every shipped config, and of
-configs that use every feature (references between studies, selections, perturbations, file
-inputs, identification results, anchors), either loads or raises rths's own error naming the
-file, within a time bound. ``RTHS_FUZZ_EXAMPLES`` sets the examples per strategy."""
+configs that use every feature (references between studies, selections, perturbations, sensors,
+user blocks, the benchmark's partition and protocol keys, chirp and sine records, file inputs,
+identification results, anchors; tests/config_mutants.py), either loads or raises rths's own error
+naming the file, within a time bound. The loader's catch-all is off (``RTHS_NO_CATCH_ALL=1``), so
+an internal error fails a test with its traceback. ``RTHS_FUZZ_EXAMPLES`` sets the examples per
+strategy, ``RTHS_FUZZ_MUTANTS`` the seeded mutants of scripts/config_fuzz.py's kind (10^4 there)."""
 
-import math
 import os
-import re
 import time
-from pathlib import Path
 
 import pytest
 import yaml
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
+import config_mutants
 import rths.study.expand as expand_mod
-from rths.bundled import example_names, examples_dir
-from rths.study.locations import INTERNAL_ERROR
+from rths.study.locations import CATCH_ALL_SWITCH, INTERNAL_ERROR, catch_all_enabled
 from rths.study import load_studies
 from rths.errors import ConfigError, RthsError
 
 EXAMPLES = int(os.environ.get("RTHS_FUZZ_EXAMPLES", "500"))
+MUTANTS = int(os.environ.get("RTHS_FUZZ_MUTANTS", "800"))
 TIME_BOUND_S = 20.0
 FUZZ = settings(max_examples=EXAMPLES, deadline=None, derandomize=not os.environ.get("RTHS_FUZZ_RANDOM"), database=None,
                 suppress_health_check=list(HealthCheck))
 
-FEATURES = """\
-study: features
-description: every feature of a tracking study
-sample_rate_hz: 512
-substeps: 2
-seed: 7
-save_histories: [tri, syn]
-plant:
-  actuator: {m: 80}
-  damper: {i: 0.5}
-  stroke_limit: 0.1
-  error_limit: 0.05
-  sensor_noise: {displacement_rms_m: 1.0e-6, force_rms_n: 1.0}
-indicators:
-  profile: silva2020
-  window: {start_s: 0.1, end_s: 0.9}
-  max_lag_ms: 20
-signals:
-  tri: {type: csv, path: data/tri.csv, scale: 1.0}
-  sine: {type: sine, frequency_hz: 2.0, amplitude_m: 0.005, duration_s: 1.0, ramp_s: 0.2}
-  dis1:
-    type: reference_response
-    record: {type: file, path: data/rec.csv}
-    pga_g: 0.3
-    floor: 2
-controllers:
-  none: {}
-  im: {nominal: {paper_table4: 3}, spacing: 2}
-  mine: {type: aem_ac, q: 3, x0: [0.0, 0.1, 0.0], P0: [1, 2, 3], qf_x0: 2.0}
-  proposed: {kp: 1.5, ki: 0.5, integral: raw, x0: paper_eq24}
-  pe: {order: 2, delay_ms: 20}
-  kf_adc: {q: 3, theta0: [1.0, 0.5, 0.25], P0: 0.1}
-vrths:
-  structure: {preset: paper_3story}
-  integrator: zoh
-  bound_m: 0.5
-  records:
-    syn: {type: synthetic, seed: 3, duration_s: 1.0}
-    rec: {type: file, path: data/rec.csv}
-  scaling: {pga_g: [0.2, 0.4]}
-  pad_s: 0.5
-sweep:
-  controllers.proposed.kp: {start: 0.5, stop: 2.0, step: 0.5}
-  plant.actuator.m: [70, 90]
-  zip:
-    controllers.proposed.qf_P0: [0.8, 1.2]
-    controllers.proposed.qf_R: [5.0, 10.0]
-perturb:
-  samples: 2
-  params:
-    plant.actuator.K_a: {dist: uniform, rel: 0.1}
-    plant.damper.C: {dist: normal, rel_std: 0.05}
-select: {minimize: j2_nrms_pct, controller: proposed}
-"""
-
-MULTI = """\
-description: studies that feed each other
-defaults: &defaults
-  sample_rate_hz: 1024
-  substeps: 2
-studies:
-  - study: ident
-    kind: identify
-    identification:
-      signal: {type: chirp, f0_hz: 0.5, f1_hz: 8.0, amplitude_m: 0.005, duration_s: 4}
-      orders: [1, 2]
-      delay_test: {frequency_hz: 2.0, amplitude_m: 0.005, duration_s: 2}
-      error_model: {nominal_order: 2, q: 4}
-  - study: gains
-    <<: *defaults
-    signals:
-      sine: {type: sine, frequency_hz: 2.0, amplitude_m: 0.005, duration_s: 1.0}
-    controllers:
-      proposed: &prop
-        nominal: {from: "study:ident", order: 2}
-        x0: {from: "study:ident", estimator: kf}
-    sweep:
-      zip:
-        controllers.proposed.kp: [0.5, 1.0]
-        controllers.proposed.ki: [0.0, 0.1]
-    select: {minimize: j3_peak_pct}
-  - study: use
-    signals:
-      chirp: {type: chirp, f0_hz: 0.5, f1_hz: 5.0, amplitude_m: 0.005, duration_s: 1.0}
-    controllers:
-      proposed:
-        <<: *prop
-        kp: {from: "study:gains", selected: controllers.proposed.kp}
-      pe: {delay_ms: {from: "study:ident"}}
-      kf_adc: {theta0: {from: "study:ident"}}
-"""
-
-FROM_FOLDER = """\
-study: from_folder
-signals:
-  sine: {type: sine, frequency_hz: 2.0, amplitude_m: 0.005, duration_s: 1.0}
-controllers:
-  im: {nominal: {from: ident_out/ident, order: 1}}
-  aem_ac: {nominal: {from: ident_out/ident, order: 2}, x0: {from: ident_out/ident, estimator: ls}}
-  pe: {delay_ms: {from: ident_out/ident}}
-"""
-
-
-def _write_data(folder: Path):
-    data = folder / "data"
-    data.mkdir(parents=True, exist_ok=True)
-    (data / "tri.csv").write_text("time_s,disp_m\n" + "".join(f"{k / 100},{0.004 * math.sin(k / 10)}\n"
-                                                              for k in range(101)))
-    (data / "rec.csv").write_text("time_s,accel_m_s2\n" + "".join(f"{k / 100},{math.sin(k / 5)}\n"
-                                                                  for k in range(201)))
-
 
 @pytest.fixture(scope="module")
 def corpus(tmp_path_factory):
-    """Seed configs in a folder with their data files and an identification result."""
+    """The seeds (tests/config_mutants.py): every bundled example and configs that use every feature,
+    in a folder with the data files, the user block and the identification result they read."""
     folder = tmp_path_factory.mktemp("corpus")
-    _write_data(folder)
-    seeds = {"features.yaml": FEATURES, "multi.yaml": MULTI, "from_folder.yaml": FROM_FOLDER}
-    for name, text in seeds.items():
-        (folder / name).write_text(text)
-    # the identification result that from_folder.yaml reads (a short test: seconds)
-    from rths.run.study import run_identify_study
-
-    ident = load_studies(folder / "multi.yaml")[0]
-    run_identify_study(ident, folder / "ident_out")
-    shipped = sorted(examples_dir().rglob("*.yaml"))  # the bundled examples (their records are built in)
-    assert len(shipped) == len(example_names()) >= 9
-    for cfg in shipped:
-        rel = cfg.relative_to(examples_dir())
-        (folder / "shipped" / rel).parent.mkdir(parents=True, exist_ok=True)
-        # a Monte Carlo example expands to 10,000 plant samples per load: its corpus copy draws a few
-        # (the same syntax, seconds less per mutant)
-        (folder / "shipped" / rel).write_bytes(re.sub(rb"(\n\s*samples: )\d{3,}", rb"\g<1>4", cfg.read_bytes()))
-    texts = {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*.yaml"))}
+    texts = config_mutants.build_corpus(folder)
     # every seed loads as it is (the fuzz starts from valid configs)
     for name in texts:
         load_studies(folder / name, out_dir=folder / "out")
     return Corpus(folder, texts)
+
+
+@pytest.fixture(autouse=True)
+def no_catch_all(monkeypatch):
+    """The loader's catch-all off: an internal error fails the test with its traceback instead of
+    becoming "rths could not check this config ... please report it"."""
+    monkeypatch.setenv(CATCH_ALL_SWITCH, "1")
 
 
 class Corpus(tuple):
@@ -180,7 +61,8 @@ SPECIAL = [".nan", ".inf", "-.inf", "-1", "0", "1e999", "-1e999", "1e-320", "[]"
            "2024-01-01", "99999999999999999999999999", "0x10", "1_000", "'", '"', "\t", "\x00", "\x07", "\ufeff",
            "é", "{start: 0, stop: 1e9, step: 1}", "{start: 0, stop: 1, step: 1e-9}", "[[[[[[[[[[", "? [a]\n: b",
            "--- \n", "... ", "%YAML 1.1\n", "- ", ": ", "| \n  x", "> ", "# ", "yes", "on", "1e-3", "true",
-           "study:nope", "{from: study:nope}", "{from: /nonexistent}", "{from: data, selected: kp}", "x" * 300]
+           "study:nope", "{from: study:nope}", "{from: /nonexistent}", "{from: data, selected: kp}", "x" * 300,
+           "1e308", "-1e308", "3.8e-106", "1e30", "1000000000000000000000000000000", "[a, b]", "{type: csv, path: data}"]
 
 
 @st.composite
@@ -263,7 +145,9 @@ SET_ITEMS = st.lists(st.one_of(
     st.builds(lambda k, v: f"{k}={v}", st.sampled_from(
         ["sample_rate_hz", "substeps", "controllers.proposed.kp", "plant.actuator.m", "sweep.plant.actuator.m",
          "sweep.controllers.proposed.kp", "signals.sine.duration_s", "indicators.window.start_s", "a..b", ".x",
-         "sweep", "sweep.", "controllers", "study", "plant", "vrths.scaling.pga_g", "seed", "perturb.samples"]),
+         "sweep", "sweep.", "controllers", "study", "plant", "vrths.scaling.pga_g", "seed", "perturb.samples",
+         "sensors.0.streams", "sensors.1.enabled", "sensors.9.x", "sweep.sensors.0.enabled", "vrths.scaling.pga_g.0",
+         "vrths.partition", "vrths.protocol", "controllers.proposed.q"]),
         st.sampled_from(SPECIAL) | st.text(max_size=10)),
 ), max_size=3)
 
@@ -322,3 +206,18 @@ def test_set_overrides_load_or_raise_our_error(corpus, small_caps, data):
     folder, texts = corpus
     name = data.draw(st.sampled_from(sorted(texts)))
     _check(folder, name, texts[name], data.draw(SET_ITEMS))
+
+
+def test_catch_all_is_off_in_the_fuzz():
+    assert not catch_all_enabled()
+
+
+def test_seeded_mutants_raise_no_internal_error(corpus, small_caps):
+    """scripts/config_fuzz.py's mutants (values, structure, bytes, --set/--only/--study with list
+    elements), fewer: each loads or is refused with rths's own error; none raises an internal one."""
+    folder, texts = corpus
+    counts, sites = config_mutants.run(folder, dict(texts), MUTANTS, seed=int(os.environ.get("RTHS_FUZZ_SEED", "0")))
+    report = "\n\n".join(f"{n} x {site}\n{mutant.how} mutant of {mutant.name}: {mutant.command(folder)}\n{out.detail}"
+                         for site, (n, mutant, out) in sites.items())
+    assert not sites, f"{counts}\n{report}"
+    assert counts.get("loaded", 0) > 0.05 * MUTANTS  # the mutants reach the expansion, not only the parser

@@ -20,15 +20,15 @@ EVERY_BLOCK = ROOT / "tests" / "data" / "every_builtin_block.yaml"
 TIMINGS = {"indicators_s", "kernel_s", "wall_s"}
 
 
-def _rths(args, env_extra=None, cwd=ROOT, prelude=""):
-    """``rths ARGS`` in a new process, as the command runs (rths.cli.main); its stdout, and
-    whether numba was imported."""
+def _rths(args, env_extra=None, cwd=ROOT, prelude="", exit_code=0):
+    """``rths ARGS`` in a new process, as the command runs (rths.cli.main), which must exit with
+    ``exit_code``; its stdout, and whether numba was imported."""
     code = (f"import atexit, sys\n{prelude}\nfrom rths.cli import main\nsys.argv = ['rths', *{list(map(str, args))!r}]\n"
             "atexit.register(lambda: print('numba imported:', 'numba' in sys.modules))\nmain()\n")
     env = {k: v for k, v in os.environ.items() if k != "RTHS_JIT"}
     env.update(env_extra or {})
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=cwd)
-    assert out.returncode == 0, out.stderr[-3000:]
+    assert out.returncode == exit_code, out.stderr[-3000:]
     return out.stdout, "numba imported: True" in out.stdout
 
 
@@ -52,7 +52,8 @@ def test_plain_python_gives_the_compiled_numbers_for_every_builtin_block(tmp_pat
     studies = load_studies(EVERY_BLOCK, [], compiled)
     for study in studies:
         run_study(study, compiled)
-    _, numba_imported = _rths(["run", EVERY_BLOCK, "--out", tmp_path / "python", "-q"], {"RTHS_JIT": "0"})
+    # exit 1: the file has diverging runs
+    _, numba_imported = _rths(["run", EVERY_BLOCK, "--out", tmp_path / "python", "-q"], {"RTHS_JIT": "0"}, exit_code=1)
     assert not numba_imported
     statuses = set()
     for study in studies:

@@ -113,7 +113,9 @@ def test_rths_history_files_evaluate_to_their_own_rows(tmp_path):
     r = invoke("evaluate", *files, "--out", tmp_path / "res", "--name", "ev", "-q")
     assert r.exit_code == 0, r.output
     ev = pd.read_parquet(tmp_path / "res" / "ev" / "indicators.parquet")
-    cols = [c for c in sim.columns if c.startswith(("j", "ate_"))]
+    # (a lab's file records the reading, not the true piston position: J1-J3 of the simulation's true
+    # position, the *_true columns, have no counterpart in a test's evaluation)
+    cols = [c for c in sim.columns if c.startswith(("j", "ate_")) and "_true_" not in c]
     assert any(c.startswith("j9_") for c in cols)
     for i, (_, s) in enumerate(seed_rows.iterrows()):
         for profile in ("seed", "silva2020"):
@@ -168,3 +170,21 @@ def test_bad_files_and_flags_exit_2_naming_file_and_line(tmp_path, run):
     r = invoke("evaluate", csv, "--set", "indicators.window.start_s=100", "--out", tmp_path / "r")
     assert r.exit_code == 2 and "indicators.window" in r.output
     assert not (tmp_path / "r").exists() or not any((tmp_path / "r").rglob("indicators.parquet"))
+
+
+def test_evaluate_format_csv_and_json_are_the_table_rows(tmp_path, run):
+    import io
+
+    csv, mat, _ = _files(tmp_path, run)
+    r = invoke("evaluate", csv, mat, "--out", tmp_path / "res", "--name", "rig", "--format", "csv")
+    assert r.exit_code == 0, r.output
+    want = pd.read_parquet(tmp_path / "res" / "rig" / "indicators.parquet")
+    exact = {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
+    got = pd.read_csv(io.StringIO(r.stdout), dtype={"run_id": str}, **exact)
+    cols = ["run_id", "study", "signal", "indicators.profile", *J]
+    assert list(got.columns) == cols and len(got) == 4
+    pd.testing.assert_frame_equal(got, want[cols], check_dtype=False)
+    assert "4 rows ->" in r.stderr and "4 rows ->" not in r.stdout
+    r = invoke("evaluate", csv, mat, "--out", tmp_path / "res", "--name", "rig", "--format", "json", "-q")
+    rows = json.loads(r.stdout)
+    assert [x["j2_nrms_pct"] for x in rows] == list(want["j2_nrms_pct"])

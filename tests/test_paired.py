@@ -10,7 +10,7 @@ from typer.testing import CliRunner
 
 from rths.cli import app
 from rths.results.paired import (bootstrap_ci, paired_table, percentile_interval, quantile_inf, resample_indices,
-                                 bootstrap_rng)
+                                 bootstrap_rng, sample_columns)
 from rths.study import load_study
 
 cli = CliRunner()
@@ -111,6 +111,97 @@ def test_resample_indices_are_seeded():
     assert a.shape == (20, 7) and a.min() >= 0 and a.max() <= 6
     assert (a == resample_indices(7, 20, bootstrap_rng(5))).all()
     assert not (a == resample_indices(7, 20, bootstrap_rng(6))).all()
+
+
+# ----------------------------------------------------------------------------------------------
+# the nominal trial: paired like any sample, reported apart from the draws
+
+# 5 plant samples (seeds 101..105, perturbed plant.x) x 2 records; B diverges once (u2, r2).
+# A's wins per sample: u0 1 (1 < 2, 4 > 3), u1 2, u2 2 (2 < a failure), u3 1, u4 1: 7 of 10.
+HAND_A = [(1.0, 4.0), (1.0, 1.0), (2.0, 2.0), (3.0, 1.0), (5.0, 1.0)]
+HAND_B = [(2.0, 3.0), (2.0, 2.0), (3.0, INF), (2.0, 2.0), (4.0, 3.0)]
+HAND_AXES = ["plant.x", "seed", "trial"]  # the perturbation group's columns, as config.axes lists them
+
+
+def _hand(trials=None, controllers=(("A", HAND_A), ("B", HAND_B))):
+    """The hand table; ``trials`` numbers the 5 samples (None: no trial column)."""
+    rows = []
+    for ctrl, vals in controllers:
+        for u, pair in enumerate(vals):
+            for rec, v in zip(("r1", "r2"), pair):
+                rows.append({"signal": rec, "controller": ctrl, "plant.x": 1.0 + 0.1 * u, "seed": 101 + u,
+                             **({} if trials is None else {"trial": trials[u]}),
+                             "status": "diverged" if v == INF else "ok", "j2_nrms_pct": np.nan if v == INF else v})
+    return pd.DataFrame(rows)
+
+
+def _hand_paired(df, n_boot=2000):
+    axes = [a for a in HAND_AXES if a in df.columns]
+    return paired_table(df, axes, ["plant.x"], indicators=["j2_nrms_pct"], n_boot=n_boot, seed=4)
+
+
+def _interval_holds(r, col):
+    return r[f"{col}_lo"] < r[f"{col}_hi"] and r[f"{col}_lo"] <= r[col] <= r[f"{col}_hi"]
+
+
+@pytest.mark.parametrize("trials", [None, [1, 2, 3, 4, 5], [5, 3, 1, 2, 4]], ids=["no-trial", "trials", "reordered"])
+def test_hand_case_without_the_nominal_pairs_every_sample(trials):
+    t = _hand_paired(_hand(trials)).set_index("controller")
+    assert list(t["trials"]) == ["draws", "draws"]  # one comparison group: trial is no sweep axis
+    a, b = t.loc["A"], t.loc["B"]
+    assert a["n_samples"] == b["n_samples"] == 5 and a["n_runs"] == b["n_runs"] == 10
+    assert a["win_vs_B"] == pytest.approx(7 / 10) and b["win_vs_A"] == pytest.approx(3 / 10)
+    assert a["mean"] == pytest.approx(21 / 10) and b["mean"] == pytest.approx(23 / 9)  # B: its 9 ok runs
+    assert b["n_failed"] == 1 and b["failure_rate"] == pytest.approx(1 / 10) and a["failure_rate"] == 0.0
+    assert a["q50"] == 1.5 and b["q50"] == 2.5 and b["q90"] == INF  # B's failure is above its 9th value
+    for r, cols in ((a, ("win_vs_B", "mean")), (b, ("win_vs_A", "mean", "failure_rate"))):
+        for col in cols:
+            assert _interval_holds(r, col), col
+    assert a["win_vs_B_lo"] == pytest.approx(1 - b["win_vs_A_hi"])  # the same resamples for both
+
+
+@pytest.mark.parametrize("trials", [[0, 1, 2, 3, 4], [0, 4, 2, 3, 1]], ids=["nominal", "reordered"])
+def test_hand_case_with_the_nominal_reports_it_apart_from_the_draws(trials):
+    t = _hand_paired(_hand(trials))
+    assert list(t["trials"]) == ["draws", "draws", "nominal", "nominal"]
+    d, n = (t[t.trials == k].set_index("controller") for k in ("draws", "nominal"))
+    # the 4 draws: 8 paired runs, A wins 6 (u1 2, u2 2, u3 1, u4 1)
+    assert (d["n_samples"] == 4).all() and (d["n_runs"] == 8).all()
+    assert d.loc["A", "win_vs_B"] == pytest.approx(6 / 8) and d.loc["B", "win_vs_A"] == pytest.approx(2 / 8)
+    assert d.loc["A", "mean"] == pytest.approx(16 / 8) and d.loc["B", "mean"] == pytest.approx(18 / 7)
+    assert d.loc["B", "failure_rate"] == pytest.approx(1 / 8)
+    for arm, col in (("A", "win_vs_B"), ("B", "win_vs_A"), ("A", "mean"), ("B", "mean"), ("B", "failure_rate")):
+        assert _interval_holds(d.loc[arm], col), (arm, col)
+    # the nominal: its 2 cases, paired; one plant, not a random draw: no bootstrap interval
+    assert (n["n_samples"] == 1).all() and (n["n_runs"] == 2).all()
+    assert n.loc["A", "win_vs_B"] == 0.5 and n.loc["A", "mean"] == 2.5 and n.loc["B", "mean"] == 2.5
+    assert n[[c for c in n.columns if c.endswith(("_lo", "_hi"))]].isna().all().all()
+    # the draws' rows are those of the draws alone: the nominal does not enter their bootstrap
+    if trials == [0, 1, 2, 3, 4]:
+        alone = _hand_paired(_hand(trials).query("trial != 0"))
+        pd.testing.assert_frame_equal(t[t.trials == "draws"].reset_index(drop=True), alone)
+
+
+def test_rows_in_any_order_and_more_controllers_keep_the_pairs():
+    base = _hand_paired(_hand([0, 1, 2, 3, 4]), n_boot=200).set_index(["trials", "controller"])
+    c = [(v[0] + 0.5, v[1]) for v in HAND_A]
+    more = _hand([0, 1, 2, 3, 4], controllers=(("C", c), ("B", HAND_B), ("A", HAND_A)))
+    shuffled = more.sample(frac=1.0, random_state=3)
+    t = _hand_paired(shuffled, n_boot=200).set_index(["trials", "controller"])
+    for col in ("n_samples", "n_runs", "n_failed", "mean", "q50", "failure_rate", "win_vs_B"):
+        assert t.loc[("draws", "A"), col] == pytest.approx(base.loc[("draws", "A"), col]), col
+        assert t.loc[("nominal", "A"), col] == pytest.approx(base.loc[("nominal", "A"), col]), col
+
+
+def test_runs_that_do_not_pair_are_refused():
+    df = _hand([0, 1, 2, 3, 4])
+    twice = pd.concat([df.assign(**{"indicators.profile": "seed"}), df.assign(**{"indicators.profile": "silva2020"})])
+    with pytest.raises(ValueError, match="differ in indicators.profile"):
+        _hand_paired(twice)  # a column the axes do not name would mix two runs in one cell
+    assert len(paired_table(twice, [*HAND_AXES, "indicators.profile"], ["plant.x"], indicators=["j2_nrms_pct"],
+                            n_boot=20)) == 8  # named: two comparison groups
+    with pytest.raises(ValueError, match="without a sample 'seed'"):
+        _hand_paired(df.assign(seed=df["seed"].where(df["trial"] != 0)))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -221,3 +312,72 @@ def test_the_bundled_monte_carlo_example_on_a_few_plants(tmp_path):
     paired = pd.read_parquet(tmp_path / "monte_carlo" / "paired.parquet")
     assert list(dict.fromkeys(paired["controller"])) == ["paper", "tuned"]
     assert (paired["n_runs"] == 3).all() and "win_vs_tuned" in paired.columns
+
+
+def _with_nominal(path):
+    path.write_text(path.read_text().replace("samples: 6\n", "samples: 6\n  include_nominal: true\n"))
+    return path
+
+
+def _synthetic_indicators(study):
+    """An indicator table of a study's runs (no simulation): a value that depends on the sample,
+    the case and the controller only, so that equal pairs give equal numbers."""
+    cases, ctrls = {"sine": 0, "chirp": 1}, {"aem_ac": 0, "proposed": 1}
+    rows = []
+    for r in study.runs:
+        v = np.random.default_rng([r["params"]["seed"], cases[r["signal"]], ctrls[r["controller"]]]).gamma(4.0)
+        rows.append({"signal": r["signal"], "controller": r["controller"], "status": "ok", "j2_nrms_pct": v,
+                     **r["axes"]})
+    return pd.DataFrame(rows)
+
+
+def test_include_nominal_keeps_the_draws_pairing_and_pairs_the_nominal_among_itself(tmp_path):
+    ctrls = "  aem_ac: {}\n  proposed: {kp: 2.0}\n"
+    plain = load_study(_write(tmp_path, ctrls))
+    nominal = load_study(_with_nominal(_write(tmp_path, ctrls, "n.yaml")))
+    a, b = _draws(plain), _draws(nominal)
+    assert set(a) < set(b) and all(b[k] == a[k] for k in a)  # the draws keep their seeds, plants and noise
+    extra = {k[0] for k in b} - {k[0] for k in a}
+    assert len(extra) == 1  # the nominal: one sample of its own
+    (s0,) = extra
+    nom = [b[(s0, case, ctrl)] for case in ("sine", "chirp") for ctrl in ("aem_ac", "proposed")]
+    assert all(p == nom[0] for p in nom)  # every controller and case: the same plant and noise
+    assert nom[0]["actuator"]["m"] == plain.config.plant.actuator.m  # the configured plant
+    assert nom[0]["sensor_noise"]["seed"] not in {p["sensor_noise"]["seed"] for p in a.values()}
+    # the paired tables: the draws' rows bit for bit those of the study without the nominal
+    tp = paired_table(_synthetic_indicators(plain), plain.config.axes, sample_columns(plain.config),
+                      indicators=["j2_nrms_pct"], n_boot=200, seed=plain.config.seed)
+    tn = paired_table(_synthetic_indicators(nominal), nominal.config.axes, sample_columns(nominal.config),
+                      indicators=["j2_nrms_pct"], n_boot=200, seed=nominal.config.seed)
+    assert "trial" in nominal.config.axes and "trial" not in tn.columns
+    pd.testing.assert_frame_equal(tn[tn.trials == "draws"].reset_index(drop=True), tp)
+    assert (tp["n_runs"] == 12).all() and (tp["n_samples"] == 6).all()
+    nom_rows = tn[tn.trials == "nominal"]
+    assert len(nom_rows) == 2 and (nom_rows["n_runs"] == 2).all() and (nom_rows["n_samples"] == 1).all()
+
+
+def test_a_perturbed_run_with_the_nominal_writes_honest_paired_numbers(tmp_path):
+    # two controllers whose ranking depends on the plant (J3), 6 draws + the nominal, 1 s runs
+    cfg = _with_nominal(_write(tmp_path, "  im: {}\n  aem_ac: {}\n"))
+    cfg.write_text(cfg.read_text().replace("comparison: {bootstrap: 200}",
+                                           "comparison: {bootstrap: 400, indicators: [j2_nrms_pct, j3_peak_pct]}"))
+    res = cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "out")])
+    assert res.exit_code == 0, res.output
+    assert "nominal im" in res.output and "nominal aem_ac" in res.output
+    folder = tmp_path / "out" / "mc"
+    paired = pd.read_parquet(folder / "paired.parquet")
+    draws, nominal = paired[paired.trials == "draws"], paired[paired.trials == "nominal"]
+    assert len(draws) == 4 and len(nominal) == 4  # 2 controllers x 2 indicators each
+    assert (draws["n_runs"] == 12).all() and (draws["n_samples"] == 6).all()
+    assert (nominal["n_runs"] == 2).all()
+    wins = pd.concat([draws["win_vs_aem_ac"].dropna(), draws["win_vs_im"].dropna()])
+    assert ((wins > 0) & (wins < 1)).any()  # not all 0/1
+    assert (draws["mean_lo"] < draws["mean_hi"]).all()
+    assert (draws["win_vs_aem_ac_lo"] < draws["win_vs_aem_ac_hi"]).any()
+    # by hand from the indicator table: the draws alone
+    df = pd.read_parquet(folder / "indicators.parquet").query("trial != 0")
+    a = df[df.controller == "im"].set_index(["seed", "signal"])["j3_peak_pct"]
+    b = df[df.controller == "aem_ac"].set_index(["seed", "signal"])["j3_peak_pct"].reindex(a.index)
+    row = draws[(draws.controller == "im") & (draws.indicator == "j3_peak_pct")].iloc[0]
+    assert row["win_vs_aem_ac"] == pytest.approx(((a < b).sum() + 0.5 * (a == b).sum()) / len(a))
+    assert row["mean"] == pytest.approx(a.mean())

@@ -274,3 +274,57 @@ def test_the_plot_command_default_is_the_figures_default():
     from rths.commands.plots import DEFAULT_MAX_RUNS
 
     assert DEFAULT_MAX_RUNS == figures_mod.DEFAULT_MAX_RUNS
+
+
+# ----------------------------------------------------------------------------------------------
+# the J bar charts: one bar per controller at the mean, the std as error bars, a log axis where
+# one controller dwarfs the rest
+
+
+class _Keep(figures_mod.common._Writer):
+    """A writer that keeps each figure (the real one renders and clears it)."""
+
+    def save(self, fig, stem, caption):
+        self.items.append((fig, caption))
+
+
+def _summary():
+    import pandas as pd
+
+    # J2: none 96 % against 1-4 % (96 / median(1.2, 2.5, 4.0) = 38 > 20: log); J3: 30 against 6-12 (linear);
+    # J1: none 21 ms, proposed 0 ms (a zero: symlog); aem_ac's std NaN (one run: no error bar)
+    return pd.DataFrame({
+        "controller": ["none", "im", "aem_ac", "proposed"], "n_runs": [3, 3, 1, 3], "n_ok": [3, 3, 1, 3],
+        "j1_delay_ms_mean": [21.0, 2.0, 1.0, 0.0], "j1_delay_ms_std": [1.0, 0.5, float("nan"), 0.0],
+        "j2_nrms_pct_mean": [96.0, 4.0, 2.5, 1.2], "j2_nrms_pct_std": [3.0, 0.8, float("nan"), 0.3],
+        "j3_peak_pct_mean": [30.0, 12.0, 8.0, 6.0], "j3_peak_pct_std": [5.0, 2.0, float("nan"), 1.0],
+    })
+
+
+def test_j_bars_have_std_error_bars_and_a_log_axis_where_one_controller_dwarfs_the_rest(tmp_path):
+    from matplotlib.container import BarContainer, ErrorbarContainer
+
+    from rths.figures.common import _bars_mean_std, dwarfs
+
+    summary = _summary()
+    w = _Keep(tmp_path)
+    _bars_mean_std(w, summary, [], ["j1_delay_ms", "j2_nrms_pct", "j3_peak_pct"], "s", "j_bars_s", "J1-J3")
+    (fig, caption), = w.items
+    assert "error bars" in caption
+    j1, j2, j3 = fig.axes
+    assert (j1.get_yscale(), j2.get_yscale(), j3.get_yscale()) == ("symlog", "log", "linear")
+    assert "(log scale)" in j2.get_title() and "scale" not in j3.get_title()
+    for ax, c in zip(fig.axes, ["j1_delay_ms", "j2_nrms_pct", "j3_peak_pct"]):
+        bars = [k for k in ax.containers if isinstance(k, BarContainer)]
+        errs = [k for k in ax.containers if isinstance(k, ErrorbarContainer)]
+        assert len(bars) == 1 and len(errs) == 1  # the spread is not a second bar
+        assert [p.get_height() for p in bars[0]] == list(summary[f"{c}_mean"])
+        segments = errs[0].lines[2][0].get_segments()  # one vertical segment per bar with a std
+        mean, std = summary[f"{c}_mean"], summary[f"{c}_std"]
+        with_std = [i for i in range(4) if std[i] == std[i]]
+        assert len(segments) == len(with_std) == 3
+        for seg, i in zip(segments, with_std):
+            (x0, lo), (x1, hi) = seg
+            assert x0 == x1 == i and lo == mean[i] - std[i] and hi == mean[i] + std[i]
+    assert dwarfs([96, 4, 2.5, 1.2]) and not dwarfs([30, 12, 8, 6]) and dwarfs([20.1, 1]) and not dwarfs([19.9, 1])
+    assert not dwarfs([5.0]) and not dwarfs([float("nan"), 3.0])

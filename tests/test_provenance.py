@@ -163,7 +163,7 @@ def test_error_rows_are_retried(tmp_path, monkeypatch):
 
     monkeypatch.setattr(execute_mod, "prepare_run", flaky)
     res = invoke("run", cfg, "--out", out, "-q")
-    assert res.exit_code == 0 and last_line(res).endswith("0 recomputed (stale), 2 failed")
+    assert res.exit_code == 1 and last_line(res).endswith("0 recomputed (stale), 2 failed")
     df = table(out)
     assert set(df.loc[df.controller == "im", "status"]) == {"error"}
     assert df.loc[df.controller == "im", "message"].str.contains("pump tripped").all()
@@ -210,7 +210,12 @@ def test_fresh_recomputes_everything(tmp_path, calls):
     assert invoke("run", cfg, "--out", out, "-q").exit_code == 0
     calls.clear()
     res = invoke("run", cfg, "--out", out, "-q", "--fresh")
-    assert len(calls) == 4 and last_line(res).endswith("0 reused, 0 computed, 4 recomputed (stale), 0 failed")
+    # said as fresh: --fresh reads no stored run, so none of them is "stale"
+    assert len(calls) == 4 and last_line(res) == "trust: 4 runs: 0 reused, 4 computed fresh (--fresh), 0 failed"
+    assert "stale" not in res.output
+    calls.clear()
+    res = invoke("run", cfg, "--out", out, "-q")  # and what it stored is reused as any run
+    assert calls == [] and last_line(res) == "trust: 4 runs: 4 reused, 0 computed, 0 recomputed (stale), 0 failed"
 
 
 def test_one_controllers_gain_leaves_the_other_ids_and_adding_one_adds_ids_only(tmp_path):

@@ -53,9 +53,9 @@ def table(out):
     return df[[c for c in df.columns if c not in MEASURED]]
 
 
-def run(cfg, out, *extra):
+def run(cfg, out, *extra, exit_code=0):
     res = cli.invoke(app, ["run", str(cfg), "--out", str(out), "-q", *extra])
-    assert res.exit_code == 0, res.output
+    assert res.exit_code == exit_code, res.output
     return table(out)
 
 
@@ -126,7 +126,7 @@ def test_a_run_that_raises_leaves_the_others_intact(tmp_path, monkeypatch):
         return real(p, base_dir, row)
 
     monkeypatch.setattr(execute_mod, "prepare_run", flaky)
-    df = run(cfg, tmp_path / "out", "--executor", "serial")
+    df = run(cfg, tmp_path / "out", "--executor", "serial", exit_code=1)  # the 2 error rows: exit 1
     bad = df[df.status == "error"]
     assert len(bad) == 2 and set(bad.signal) == {"chirp"} and set(bad.controller) == {"im"}
     assert bad.message.str.contains("forced failure").all()

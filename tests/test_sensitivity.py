@@ -97,11 +97,11 @@ def test_failed_runs_give_no_indices_unless_penalised(tmp_path):
     text = SENS.replace("    plant.damper.i: {low: 0.0, high: 2.0}\n", "    plant.stroke_limit: {low: 0.003, high: 0.02}\n")
     cfg = tmp_path / "s.yaml"
     cfg.write_text(text)
-    assert cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "a"), "-q"]).exit_code == 0
+    assert cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "a"), "-q"]).exit_code == 1  # runs diverged
     t = pd.read_parquet(tmp_path / "a" / "sens" / "sensitivity.parquet")
     assert (t["n_failed"] > 0).all() and t["S1"].isna().all()
     cfg.write_text(text.replace("  indicator: j2_nrms_pct\n", "  indicator: j2_nrms_pct\n  failure: {penalty: 100.0}\n"))
-    assert cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "b"), "-q"]).exit_code == 0
+    assert cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "b"), "-q"]).exit_code == 1  # (penalised)
     t = pd.read_parquet(tmp_path / "b" / "sens" / "sensitivity.parquet").set_index("parameter")
     assert np.isfinite(t["ST"]).all() and t.loc["plant.stroke_limit", "ST"] > 0.5
 

@@ -150,7 +150,7 @@ def test_divergence_is_a_row_with_its_time(tmp_path):
         save_histories: true
         """))
     res = cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "out")])
-    assert res.exit_code == 0, res.output
+    assert res.exit_code == 1, res.output  # the diverged run
     df = pd.read_parquet(tmp_path / "out" / "big" / "indicators.parquet").set_index("pga_g")
     assert df.loc[0.3, "status"] == "ok" and df.loc[6.0, "status"] == "diverged"
     assert 0 < df.loc[6.0, "fail_time_s"] < 8.0 and "stroke" in df.loc[6.0, "message"]

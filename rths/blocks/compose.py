@@ -3,7 +3,8 @@
 Tick k (model-spec 0)::
 
     1. plant output      x, f  = the true piston position and force at t_k
-    2. sensors           dm, fm = what the controller and the substructure see
+    2. sensors           the measurements (what the lab records: d^m and the force histories), then
+                         the processing: dm, fm = what the controller and the substructure see
     3. checks            non-finite values; |x| beyond the stroke limit; the actuator's capacity
                          (plant.capacity: |force|, |x|, |velocity| reaching a limit; the value
                          that crossed is written to the capacity array)
@@ -26,12 +27,11 @@ compilation.
 import functools
 import hashlib
 import importlib.util
-import inspect
 import sys
 from pathlib import Path
 
 from .inline import inline_function
-from .protocol import FUNCTIONS, state_fields
+from .protocol import FUNCTIONS, block_location, state_fields
 from .status import (CAP_FORCE, CAP_STROKE, CAP_VALUE, CAP_VELOCITY, STATUS_FORCE_CAPACITY, STATUS_STROKE_CAPACITY,
                      STATUS_VELOCITY_CAPACITY)
 
@@ -90,7 +90,7 @@ def _body(prefix, block, fname, inputs, outputs, alias, lane=None):
         return []
     names = FUNCTIONS[block.kind][fname][0]
     return inline_function(fn, prefix, dict(zip(names, inputs)), outputs, alias, state_fields(block), lane,
-                           lane_kinds(block) if lane is not None else None)
+                           lane_kinds(block) if lane is not None else None, origins=True)
 
 
 @functools.lru_cache(maxsize=None)
@@ -191,12 +191,18 @@ def _tick(comp, aliases, stop, lane=None, d_name="d"):
     def cap(i):  # the run's capacity array (CAP_*): one row per lane in an ensemble
         return f"capacity[{lane}, {i}]" if lane is not None else f"capacity[{i}]"
 
-    # 1-3: the plant's output as the sensors measure it
+    # 1-3: the plant's output as the sensors measure it; d^m and the force are recorded after the
+    # measurement sensors (what the lab records: the criteria's input), before the processing ones
     add("p_", comp.plant, "output", [], ("x_true", "f_true"))
     tick += ["x_meas = x_true", "f_meas = f_true"]
-    for i, b in enumerate(comp.sensors):
+    recorded, processing = measuring_sensors(comp)
+    for i, b in recorded:
         add(f"s{i}_", b, "measure", ["k", "x_meas", "f_meas"], ("x_meas", "f_meas"))
-    tick += [f"{at('dm')} = x_meas", f"{at('force')} = f_meas"]
+    tick += [f"{at('dm')} = x_meas", f"{at('force')} = f_meas", "x_rec = x_meas"]
+    if recorded or processing:  # the true piston position too (the true J1-J3 columns)
+        tick += [f"{at('xt')} = x_true"]
+    for i, b in processing:
+        add(f"s{i}_", b, "measure", ["k", "x_meas", "f_meas"], ("x_meas", "f_meas"))
     tick += ["if not (np.isfinite(x_true) and np.isfinite(f_true)):", *stop(1, CULPRIT_PLANT)]
     if comp.sensors:
         tick += ["if not (np.isfinite(x_meas) and np.isfinite(f_meas)):", *stop(1, CULPRIT_SENSOR0)]
@@ -225,7 +231,7 @@ def _tick(comp, aliases, stop, lane=None, d_name="d"):
         tick += ["if not np.isfinite(d_k):", *stop(1, CULPRIT_SENSOR0 + i)]
     if converters:
         tick += [f"{at('d')} = d_k"]
-    tick += [f"if abs({at('d')} - x_meas) > {lim('error_limit')}:", *stop(4, CULPRIT_LOOP)]
+    tick += [f"if abs({at('d')} - x_rec) > {lim('error_limit')}:", *stop(4, CULPRIT_LOOP)]
     # 6-7: the command
     before, tick = tick, []
     add("c_", comp.controller, "step", ["k", d_name, "x_meas", "f_meas"], "dc")
@@ -237,6 +243,33 @@ def _tick(comp, aliases, stop, lane=None, d_name="d"):
             tick += ["if not np.isfinite(dc):", *stop(1, CULPRIT_SENSOR0 + i)]
     tick += [f"{at('dc_out')} = dc"]
     return before, controller, tick
+
+
+def measuring_sensors(comp):
+    """([(i, sensor)] of the measurement sensors that define ``measure``, [(i, sensor)] of the
+    processing ones), in the list's order; a measurement after a processing sensor is an error (the
+    recorded reading would hold the processing)."""
+    from .protocol import sensor_role
+
+    recorded, processing = [], []
+    for i, b in enumerate(comp.sensors):
+        role = sensor_role(b)
+        if role == "measurement":
+            if processing:
+                j, first = processing[0]
+                raise TypeError(f"sensors: sensor {i} ({b.name!r}) is a measurement after sensor {j} ({first.name!r}), "
+                                f"which is processing; expected the measurements first (what the lab records), then "
+                                f"the processing that feeds the controller")
+            recorded.append((i, b))
+        elif role == "processing":
+            processing.append((i, b))
+    return recorded, processing
+
+
+def measures(comp) -> bool:
+    """Whether a sensor of ``comp`` changes the measured displacement (then the loop records the true
+    piston position apart, in its ``xt`` history)."""
+    return any("measure" in b.functions() for b in comp.sensors)
 
 
 def _unpack(comp):
@@ -256,7 +289,8 @@ def _single_loop(comp, aliases):
     body = [*_unpack(comp), "status = 0", "k_stop = N", "culprit = -1", "for k in range(N):"]
     body += ["    " + line for line in tick]
     body += ["return status, k_stop, culprit"]
-    return ["@njit(cache=True)", f"def loop(N, d, dm, force, dc_out, stroke_limit, error_limit, capacity, {states}):",
+    return ["@njit(cache=True)",
+            f"def loop(N, d, dm, force, dc_out, xt, stroke_limit, error_limit, capacity, {states}):",
             *["    " + line for line in body]]
 
 
@@ -353,7 +387,7 @@ def _lane_loop(comp, aliases, records, variant=None):
             pass_a += ["    " + line for line in inline_function(
                 comp.controller.step_lanes, "c_", {"k": "k", "d": "d_t", "dm": "dm_t", "f": "f_t", "alive": "alive",
                                                    "dc": "dc_lane"}, None, aliases[comp.controller.__module__],
-                state_fields(comp.controller))]
+                state_fields(comp.controller), origins=True)]
         else:
             pass_a += [f"    _kc.step(k, d_t, dm_t, f_t, alive, dc_lane, {', '.join(calls['step'])})"]
         pass_a += per_lane(sensors + ["dc = dc_lane[m]"] + after + ["dc_lane[m] = dc"])
@@ -363,7 +397,7 @@ def _lane_loop(comp, aliases, records, variant=None):
     if plant_lanes is not None:
         pass_b = ["    " + line for line in inline_function(
             plant_lanes, "p_", {"k": "k", "dc": "dc_lane", "alive": "alive"}, None, aliases[comp.plant.__module__],
-            state_fields(comp.plant))]
+            state_fields(comp.plant), origins=True)]
     else:
         step = _body("p_", comp.plant, "step", ["k", "p_dc_m"], None, aliases[comp.plant.__module__], "m")
         pass_b = per_lane(records_of("p_", comp.plant) + ["p_dc_m = dc_lane[m]"] + step)
@@ -379,18 +413,21 @@ def _lane_loop(comp, aliases, records, variant=None):
     # no reference counting in the ensemble loop (it allocates nothing): a lane's view of a
     # stacked array, or an array handed to a helper, costs nothing then
     return ["@njit(cache=True, _nrt=False)",
-            "def loop_lanes(N, M, d, dm, force, dc_out, stroke_limit, error_limit, capacity, status, k_stop, culprit, alive,",
+            "def loop_lanes(N, M, d, dm, force, dc_out, xt, stroke_limit, error_limit, capacity, status, k_stop, culprit,",
+            "               alive,",
             "               dc_lane,",
             f"               f_lane, d_t, dm_t, f_t, {states}):",
             *["    " + line for line in body]]
 
 
 def composed_loop(comp: Composition, lanes: bool = False, variant=None):
-    """The compiled loop of ``comp``: ``loop(N, d, dm, force, dc_out, stroke_limit, error_limit,
+    """The compiled loop of ``comp``: ``loop(N, d, dm, force, dc_out, xt, stroke_limit, error_limit,
     capacity, *states) -> (status, k_stop, culprit)``; states in :meth:`Composition.roles` order;
-    ``capacity`` (4,): the force, stroke and velocity limits (inf: off) and a slot for the value that
-    crossed one. With ``lanes``, the ensemble loop ``loop_lanes(N, M, d, dm, force, dc_out,
-    stroke_limit, error_limit, capacity, status, k_stop, culprit, *states)`` (every array with the lane first; the
+    ``xt`` (N,): the true piston position, written only where a sensor measures (:func:`measures`;
+    else any array of dm's type); ``capacity`` (4,): the force, stroke and velocity limits (inf: off)
+    and a slot for the value that crossed one. With ``lanes``, the ensemble loop ``loop_lanes(N, M,
+    d, dm, force, dc_out, xt, stroke_limit, error_limit, capacity, status, k_stop, culprit, *states)``
+    (every array with the lane first; the
     status arrays written per lane; ``alive``, ``dc_lane``, ``f_lane``, ``dm_t``, ``f_t`` at least
     LANE_BLOCK long, ``d_t`` (N, LANE_BLOCK) where the controller has ``step_lanes``: its row k is
     written at tick k for the first M lanes, so only the columns after them must be zeros), or
@@ -426,8 +463,3 @@ def block_source_digest(block) -> str:
     return _file_digest(path)
 
 
-def block_location(block) -> str:
-    try:
-        return f"{inspect.getsourcefile(block)}:{inspect.getsourcelines(block)[1]}"
-    except (OSError, TypeError):
-        return block.__qualname__

@@ -12,7 +12,7 @@ from time import perf_counter
 
 import numpy as np
 
-from .compose import Composition, composed_loop
+from .compose import Composition, composed_loop, measures
 from .kernels import LANE_BLOCK
 from .protocol import Context, is_placeholder, needs_zeros
 from .run import BlockRunError, LoopResult, _roles, _run_loaded, _setup, capacity_array
@@ -333,7 +333,8 @@ def _ready_chunk(prepared, group, out):
     # row k of the chunk's lanes at tick k; the pad lanes after them read zeros)
     d_shape = (N if innermost else 1, LANE_BLOCK)
     shared = _shared_desired(comp, [prepared[i].d for i, _, _ in group])
-    rows = 3 if shared is not None else 4
+    measuring = measures(comp)  # then the true piston position is a history of its own (xt)
+    rows = (3 if shared is not None else 4) + measuring
     dm, force, dc, *rest = _arena([(M, N + _ROW_PAD)] * rows + [d_shape] + [shape for _, _, shape, _ in fresh],
                                   [False] * rows + [M < LANE_BLOCK] + [zero for _, _, _, zero in fresh])
     if shared is not None:
@@ -343,8 +344,13 @@ def _ready_chunk(prepared, group, out):
         d = d[:, :N]
         for m, (i, _, _) in enumerate(group):
             d[m] = prepared[i].d
+    if measuring:
+        xt, *rest = rest
+        xt = xt[:, :N]
     d_t, *zeros = rest
     dm, force, dc = dm[:, :N], force[:, :N], dc[:, :N]
+    if not measuring:
+        xt = dm  # never written: the loop takes an array of dm's type there
     ready = {}
     for (j, name, _, _), z in zip(fresh, zeros):
         ready.setdefault(j, {})[name] = z
@@ -362,12 +368,13 @@ def _ready_chunk(prepared, group, out):
     errors = np.array([prepared[i].error_limit for i, _, _ in group], dtype=np.float64)
     capacity = np.stack([capacity_array(getattr(prepared[i], "capacity", None)) for i, _, _ in group])
     seen = max(M, LANE_BLOCK)  # the lanes a controller's step_lanes sees
-    args = (N, M, d, dm, force, dc, strokes, errors, capacity, status, k_stop, culprit, np.zeros(seen, np.bool_),
+    args = (N, M, d, dm, force, dc, xt, strokes, errors, capacity, status, k_stop, culprit, np.zeros(seen, np.bool_),
             np.zeros(seen), np.zeros(seen), d_t, np.zeros(LANE_BLOCK), np.zeros(LANE_BLOCK), *stacked)
     for m, (i, roles, states) in enumerate(group):
         views = [_unstack(block, st, m, orig) for block, st, orig in zip(blocks, stacked, states)]
         out[i] = LoopResult(prepared[i].d if shared is not None else d[m], dc[m], dm[m], force[m], views,
-                            STATUS_OK, N, -1, 0.0, [(role, block) for role, block, _ in roles], M, capacity[m])
+                            STATUS_OK, N, -1, 0.0, [(role, block) for role, block, _ in roles], M, capacity[m],
+                            xt[m] if measuring else None)
     return _Chunk(group, comp, loop, args, status, k_stop, culprit)
 
 

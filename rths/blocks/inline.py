@@ -153,7 +153,8 @@ def _locals(func):
     return names
 
 
-def inline_function(fn, prefix: str, inputs: dict, outputs, module_alias: str, fields, lane=None, lane_fields=None):
+def inline_function(fn, prefix: str, inputs: dict, outputs, module_alias: str, fields, lane=None, lane_fields=None,
+                    origins: bool = False):
     """The statements of ``fn`` written for the composed loop.
 
     ``lane``: the name of the lane index in an ensemble loop, where every state field holds all
@@ -171,6 +172,9 @@ def inline_function(fn, prefix: str, inputs: dict, outputs, module_alias: str, f
         None for a function that returns nothing).
     module_alias : the name of the block's module in the generated source.
     fields : the state's field names.
+    origins : end each line with :func:`origin_comment`: the function and the file and line of
+        the block's source it came from (what :mod:`rths.blocks.check` maps a compile error in the
+        generated module back to).
 
     Returns
     -------
@@ -207,14 +211,61 @@ def inline_function(fn, prefix: str, inputs: dict, outputs, module_alias: str, f
         raise BlockSourceError(where(final), f"{func.name}: returns nothing (it writes its state's arrays)")
     local_names = _locals(func) - set(args)
     renamer = _Renamer(state, set(fields), params, local_names, module_alias, prefix, where, lane, lane_fields)
-    stmts = []
+    stmts = []  # (statement, the line of the block's source all its lines come from, or None: its nodes')
     for stmt in body:
         if isinstance(stmt, ast.Return):
             if stmt.value is None or outputs is None:
                 continue
             target = outputs if isinstance(outputs, str) else ", ".join(outputs)
-            stmts.append(ast.parse(f"{target} = {ast.unparse(renamer.visit(stmt.value))}").body[0])
+            stmts.append((ast.parse(f"{target} = {ast.unparse(renamer.visit(stmt.value))}").body[0],
+                          first + stmt.lineno - 1))
             continue
-        stmts.append(renamer.visit(stmt))
-    out = [line for st in stmts for line in ast.unparse(st).split("\n")]
+        stmts.append((renamer.visit(stmt), None))
+    out = []
+    label = getattr(fn, "__qualname__", func.name)
+    for st, line in stmts:
+        text = ast.unparse(st).split("\n")
+        if not origins:
+            out += text
+            continue
+        lines = [line] * len(text) if line is not None else _line_origins(st, text, first)
+        out += [t + origin_comment(label, path, n) for t, n in zip(text, lines)]
     return out or ["pass"]
+
+
+ORIGIN_MARK = "  #@ "
+"""How a generated line names the block source it came from: ``CODE  #@ Class.function FILE:LINE``."""
+
+
+def origin_comment(label: str, path: str, line: int) -> str:
+    return f"{ORIGIN_MARK}{label} {path}:{line}"
+
+
+def parse_origin(line: str):
+    """(label, file, line) that :func:`origin_comment` wrote at the end of a generated line, or None."""
+    at = line.rfind(ORIGIN_MARK)
+    if at < 0:
+        return None
+    label, _, where = line[at + len(ORIGIN_MARK):].strip().partition(" ")
+    path, _, n = where.rpartition(":")
+    return (label, path, int(n)) if path and n.isdigit() else None
+
+
+def _line_origins(stmt, text, first):
+    """The block source's line of each line of ``ast.unparse(stmt)`` (``text``): each line is the
+    innermost statement that covers it (an ``else:`` is its ``if``'s line)."""
+    own = first + getattr(stmt, "lineno", 1) - 1
+    try:
+        again = ast.parse("\n".join(text)).body[0]
+    except SyntaxError:  # pragma: no cover - unparse's output parses
+        return [own] * len(text)
+    written = [n for n in ast.walk(again) if isinstance(n, ast.stmt)]
+    source = [n for n in ast.walk(stmt) if isinstance(n, ast.stmt)]
+    lines = [own] * len(text)
+    if len(written) != len(source):
+        return lines
+    for w, s in zip(written, source):  # breadth first: an inner statement after the one around it
+        n = first + s.lineno - 1 if getattr(s, "lineno", None) is not None else own
+        for i in range(w.lineno - 1, min(w.end_lineno or w.lineno, len(text))):
+            lines[i] = n
+    return lines

@@ -64,6 +64,7 @@ function must follow), which numba compiles once and caches.
 """
 
 import functools
+import inspect
 from dataclasses import dataclass, field
 from typing import ClassVar, Optional
 
@@ -203,8 +204,41 @@ class SubstructureBlock(Block):
     kind = "substructure"
 
 
+SENSOR_ROLES = ("measurement", "processing")
+
+
 class SensorBlock(Block):
+    """A sensor's ``measure`` is either part of what the lab records (``role = "measurement"``:
+    noise, an A/D: the reading the criteria are computed on, the ``dm_m`` history) or signal
+    processing that feeds the controller and the substructure only (``role = "processing"``: a
+    filter, an observer). A sensor that defines ``measure`` says which; the measurements come first
+    in ``sensors:``, then the processing (rths.blocks.compose checks both)."""
+
     kind = "sensor"
+    role: ClassVar[Optional[str]] = None
+
+
+def block_location(block) -> str:
+    """``file:line`` of a block's class (its name where the source cannot be found)."""
+    try:
+        return f"{inspect.getsourcefile(block)}:{inspect.getsourcelines(block)[1]}"
+    except (OSError, TypeError):
+        return block.__qualname__
+
+
+def sensor_role(block) -> Optional[str]:
+    """``block``'s role (:data:`SENSOR_ROLES`) if it defines ``measure``, else None; a sensor that
+    measures and declares no role is an error that says what to add."""
+    if "measure" not in block.functions():
+        return None
+    role = getattr(block, "role", None)
+    if role not in SENSOR_ROLES:
+        raise TypeError(f"sensor block {block.name or block.__name__!r} ({block_location(block)}): its measure() "
+                        f"changes the measured displacement or force; declare what it is with the class attribute "
+                        f"role = \"measurement\" (what the lab records: noise, an A/D; the criteria are computed "
+                        f"on it) or role = \"processing\" (a filter or an observer that feeds the controller and the "
+                        f"substructure only), found {role!r}")
+    return role
 
 
 def state_fields(block) -> tuple:

@@ -2,6 +2,7 @@
 (many runs in one call: :mod:`rths.blocks.ensemble`)."""
 
 from dataclasses import dataclass, field
+from typing import Optional
 from time import perf_counter
 
 import numpy as np
@@ -9,7 +10,7 @@ import numpy as np
 from .status import (CAP_VALUE, STATUS_BOUND, STATUS_ERROR, STATUS_FORCE_CAPACITY, STATUS_NONFINITE, STATUS_OK,
                      STATUS_STROKE, STATUS_STROKE_CAPACITY, STATUS_VELOCITY_CAPACITY)
 from .compose import (CULPRIT_CONTROLLER, CULPRIT_PLANT, CULPRIT_SENSOR0, CULPRIT_SUBSTRUCTURE,
-                      Composition, composed_loop)
+                      Composition, composed_loop, measures)
 from .protocol import state_signature
 
 STATUS_WORDS = {STATUS_OK: "ok", STATUS_NONFINITE: "diverged", STATUS_STROKE: "diverged",
@@ -55,6 +56,12 @@ class LoopResult:
     blocks: list = field(default_factory=list)  # [(role label, block)] in state order
     lanes: int = 1  # the runs of the loop call that gave it (an ensemble's: more than one)
     capacity: np.ndarray = field(default_factory=capacity_array)  # the limits and the value that reached one
+    x_true: Optional[np.ndarray] = None  # the true piston position, where a sensor measures (else dm is it)
+
+    @property
+    def x(self) -> np.ndarray:
+        """The true piston position: ``x_true``, or d^m where no sensor changes it."""
+        return self.dm if self.x_true is None else self.x_true
 
     @property
     def capacity_limit(self) -> float:
@@ -156,14 +163,22 @@ def _run_loaded(pr, roles, states):
     if any("desired" in b.functions() for b in pr.comp.sensors):
         d = d.copy()  # the loop writes the converted d_k into d: never into the caller's array
     dm, force, dc = np.full(N, np.nan), np.full(N, np.nan), np.zeros(N)
+    xt = np.full(N, np.nan) if measures(pr.comp) else None  # the loop writes it only where a sensor measures
     capacity = capacity_array(getattr(pr, "capacity", None))
     loop = composed_loop(pr.comp)
+    args = (N, d, dm, force, dc, dm if xt is None else xt, pr.stroke_limit, pr.error_limit, capacity, *states)
+    from .check import explain_loop_error, known_failure
+
+    known = known_failure(pr.comp, args)  # a loop that numba could not compile for these types: not again
+    if known is not None:
+        return BlockRunError(f"in the loop of {pr.comp.describe()}: {known}")
     t0 = perf_counter()
     try:
-        status, k, culprit = loop(N, d, dm, force, dc, pr.stroke_limit, pr.error_limit, capacity, *states)
+        status, k, culprit = loop(*args)
     except Exception as exc:  # noqa: BLE001 - an exception raised inside a block: an error row
-        err = BlockRunError(f"in the loop of {pr.comp.describe()}: {type(exc).__name__}: {exc}")
+        # named at the block's file and line (rths.blocks.check), not the generated module's
+        err = BlockRunError(f"in the loop of {pr.comp.describe()}: {explain_loop_error(pr.comp, exc, args, states, d)}")
         err.__cause__ = exc
         return err
     return LoopResult(d, dc, dm, force, states, int(status), int(k), int(culprit), perf_counter() - t0,
-                      [(role, block) for role, block, _ in roles], capacity=capacity)
+                      [(role, block) for role, block, _ in roles], capacity=capacity, x_true=xt)

@@ -81,7 +81,8 @@ def find_block(ref: str, base_dir: Path):
 
 
 def check_block(cls, kind: str):
-    """A class usable as a ``kind`` block (its functions inlined once, to report problems now)."""
+    """A class usable as a ``kind`` block (its functions inlined once, and their returns and names
+    checked, to report problems now: :func:`rths.blocks.check.check_function`)."""
     from .compose import _body
 
     if not (isinstance(cls, type) and issubclass(cls, Block)):
@@ -98,10 +99,13 @@ def check_block(cls, kind: str):
         raise BlockRefError(str(exc)) from None
     from .protocol import FUNCTIONS
 
+    from .check import check_function
+
     for fname in fns:
         inputs, outputs, _ = FUNCTIONS[kind][fname]
         _body("u_", cls, fname, [f"in_{i}" for i in inputs], outputs if outputs is None or isinstance(outputs, str)
               else tuple(f"out_{o}" for o in outputs), "_m")
+        check_function(cls, fname)  # what it returns and the names it reads, from its source
     return fields
 
 

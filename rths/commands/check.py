@@ -35,12 +35,9 @@ def _ratio(v):
 
 
 def _console():
-    from rich.console import Console
+    from .output import console
 
-    c = Console(highlight=False)
-    if not c.is_terminal:  # CI logs, pipes: do not wrap run ids and column names at 80
-        c = Console(highlight=False, width=max(c.width, 200))
-    return c
+    return console(highlight=False)  # CI logs, pipes: as wide as the table, nothing wrapped or cut
 
 
 def print_report(report: CheckReport, console=None, limit=MAX_OFFENDERS):
@@ -110,8 +107,9 @@ def register(app: typer.Typer):
     def check(
         results_dir: Annotated[Path, typer.Argument(help="results: a study folder or a root of study folders",
                                                     show_default=False)],
-        baseline: Annotated[Path, typer.Option("--baseline", help="baseline: a study folder or a root "
-                                               "(e.g. results/baselines)", show_default=False)],
+        baseline: Annotated[Path, typer.Option("--baseline", help="baseline: a study folder or a root, or "
+                                               "example:baseline (the stored results of `rths run example:baseline`, "
+                                               "shipped with rths)", show_default=False)],
         rtol: Annotated[Optional[float], typer.Option("--rtol", help=f"relative tolerance, every indicator "
                                                       f"but J1 (default {DEFAULT_RTOL:g})", show_default=False)] = None,
         atol: Annotated[Optional[float], typer.Option("--atol", help=f"absolute tolerance, every indicator "
@@ -125,6 +123,20 @@ def register(app: typer.Typer):
 
         Runs are matched on their parameters (run_id, then the identifying columns: such a pair is 'parameters changed'); every indicator is compared within its tolerance (J1: one controller sample). The last line is `N passed, M failed`.
         """
+        from ..bundled import is_example, resolve_baseline
+        from ..errors import ConfigError
+
+        if update and is_example(baseline):
+            typer.echo(f"--baseline {baseline} --update: the baselines shipped with rths are not rewritten from the "
+                       f"command line; give the folder (in a clone: rths/data/baselines/"
+                       f"{str(baseline).split(':', 1)[1]})", err=True)
+            raise typer.Exit(code=2)
+        try:
+            baseline = resolve_baseline(baseline)
+        except ConfigError as exc:
+            for loc, msg in exc.issues:
+                typer.echo(f"{loc}: {msg}", err=True)
+            raise typer.Exit(code=2) from None
         if update:
             try:
                 written = update_baseline(results_dir, baseline)

@@ -13,6 +13,7 @@ from typing import Annotated, Optional
 import typer
 
 from ..errors import ConfigError, RthsError
+from .output import DataOutput, check_format, console
 
 FilesArg = Annotated[list[Path], typer.Argument(help="measured files (CSV / text, .mat, .parquet)", show_default=False)]
 ConfigOpt = Annotated[Optional[Path], typer.Option("--config", "-c", help="settings (YAML); flags win over it",
@@ -74,7 +75,6 @@ def _fmt(v, digits=3):
 
 
 def _table(title, columns, rows):
-    from rich.console import Console
     from rich.markup import escape
     from rich.table import Table
 
@@ -84,10 +84,7 @@ def _table(title, columns, rows):
                      no_wrap=True)
     for r in rows:
         t.add_row(*[escape(str(x)) for x in r])
-    c = Console(highlight=False)
-    if not c.is_terminal:  # logs and pipes: no truncated cells at 80 columns
-        c = Console(highlight=False, width=max(c.width, 160))
-    c.print(t)
+    console(highlight=False).print(t)  # logs and pipes: as wide as the table, no truncated cells
 
 
 def register(app: typer.Typer) -> None:
@@ -100,7 +97,10 @@ def register(app: typer.Typer) -> None:
                  time_units: TimeUnitsOpt = None, sample_rate: RateOpt = None, resample: ResampleOpt = None,
                  profile: Annotated[Optional[list[str]], typer.Option(
                      "--profile", help="seed and/or silva2020 (repeatable; default both)")] = None,
-                 set_: SetOpt = None, quiet: QuietOpt = False):
+                 set_: SetOpt = None, quiet: QuietOpt = False,
+                 format_: Annotated[str, typer.Option(
+                     "--format", help="table (rich, default) | csv | json: the table's rows on stdout, every "
+                                      "digit; the other lines on stderr")] = "table"):
         """Indicators of measured tests (J1-J9, ATE, both profiles) as a simulation's indicator table.
 
         Writes DIR/<name>/indicators.parquet (one row per file and profile, the profile in the column
@@ -109,6 +109,7 @@ def register(app: typer.Typer) -> None:
         """
         from ..measured.evaluate import EvaluateConfig, evaluate_files
 
+        data = DataOutput(check_format(format_))
         flags = _data_flags(column, units, force_units, time_units, sample_rate, resample)
         if name is not None:
             flags.append((("study",), name, "--name"))
@@ -119,18 +120,27 @@ def register(app: typer.Typer) -> None:
             df = evaluate_files(files, cfg, out, source=str(config) if config else "command line")
         except RthsError as exc:
             _fail([(None, str(exc))])
-        if quiet:
-            return
         floors = [c for c in ("j4_nrms_floor1_pct", "j5_peak_floor1_pct", "j7_peak_floor1_pct")
                   if c in df.columns and df[c].notna().any()]
+        done = (f"{len(files)} file{'s' if len(files) != 1 else ''}, {len(df)} rows -> "
+                f"{Path(out) / cfg.study / 'indicators.parquet'}")
+        if data.wanted:  # the table's rows under their Parquet names, with every digit; the rest on stderr
+            shown = ["run_id", "study", "signal", "indicators.profile", "j1_delay_ms", "j2_nrms_pct", "j3_peak_pct",
+                     "ate_max_mm", "ate_mean_mm", *floors]
+            data.add(df[[c for c in shown if c in df.columns]])
+            data.emit()
+            if not quiet:
+                typer.echo(done, err=True)
+            return
+        if quiet:
+            return
         rows = [[r["signal"], r["indicators.profile"], _fmt(r["j1_delay_ms"], 2), _fmt(r["j2_nrms_pct"]),
                  _fmt(r["j3_peak_pct"]), _fmt(r["ate_max_mm"], 4), _fmt(r["ate_mean_mm"], 4), *[_fmt(r[c]) for c in floors]]
                 for _, r in df.iterrows()]
         _table("indicators of the measured tests", ["signal", "profile", "J1 [ms]", "J2 [%]", "J3 [%]", "ATE max [mm]",
                                                     "ATE mean [mm]", *[c.split("_")[0].upper() + " [%]" for c in floors]],
                rows)
-        typer.echo(f"{len(files)} file{'s' if len(files) != 1 else ''}, {len(df)} rows -> "
-                   f"{Path(out) / cfg.study / 'indicators.parquet'}")
+        typer.echo(done)
 
     @app.command("replay")
     def replay_cmd(files: FilesArg, config: ConfigOpt = None, out: OutOpt = Path("results"), name: NameOpt = None,

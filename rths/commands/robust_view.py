@@ -20,19 +20,27 @@ def _num(v, digits=4):
 
 
 def _ci(r, name, digits=4):
-    return f"{_num(r[name], digits)} [{_num(r[name + '_lo'], digits)}, {_num(r[name + '_hi'], digits)}]"
+    lo, hi = r.get(name + "_lo"), r.get(name + "_hi")
+    if _num(lo) == "-" and _num(hi) == "-":  # no interval (one plant: the nominal trial)
+        return _num(r[name], digits)
+    return f"{_num(r[name], digits)} [{_num(lo, digits)}, {_num(hi, digits)}]"
 
 
 def paired_lines(table) -> list[str]:
-    """The paired summary as text lines (one block per indicator)."""
+    """The paired summary as text lines (one block per indicator); the nominal trial's rows
+    (``trials`` = ``nominal``) are marked and have no interval."""
     qs = [c for c in table.columns if c.startswith("q") and not c.endswith(("_lo", "_hi"))]
     wins = [c for c in table.columns if c.startswith("win_vs_") and not c.endswith(("_lo", "_hi"))]
-    extra = [c for c in table.columns[:list(table.columns).index("controller")]]
+    extra = [c for c in table.columns[:list(table.columns).index("controller")] if c != "trials"]
     lines = []
     for ind, part in table.groupby("indicator", sort=False):
-        lines.append(f"{ind}: mean over ok runs, quantiles with failures as inf, [95 % bootstrap interval]")
+        lines.append(f"{ind}: mean over ok runs, quantiles with failures as inf, [95 % bootstrap interval over the "
+                     f"drawn plant samples]" + ("; nominal: the nominal trial alone, paired on its cases"
+                                               if "trials" in part and (part["trials"] == "nominal").any() else ""))
         for _, r in part.iterrows():
             head = "".join(f"{k}={_num(r[k])} " for k in extra) + str(r["controller"])
+            if r.get("trials") == "nominal":
+                head = "nominal " + head
             cells = [f"fail {r['n_failed']}/{r['n_runs']}", f"mean {_ci(r, 'mean')}",
                      *[f"{q} {_ci(r, q)}" for q in qs],
                      *[f"wins vs {w[len('win_vs_'):]} {_ci(r, w, 3)}" for w in wins if r[w] == r[w]]]

@@ -23,14 +23,18 @@ def _ci(rec):
 
 
 def tune_one(study, out: Path, jobs: int = 1, quiet: bool = False, fresh: bool = False):
-    """Run or resume one tune study and print its result (the worker is :func:`run_tune`)."""
+    """Run or resume one tune study and print its result (the worker is :func:`run_tune`); returns
+    what did not end ok (no trial with a finite objective, or a best trial with runs not ok: the
+    parameters it selects fail runs), also said in the last line, else None."""
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from ..robust.tune import run_tune
 
     tune = study.config.tune
-    err, console = Console(stderr=True), Console()
+    from .output import console as wide_console
+
+    err, console = Console(stderr=True), wide_console()  # not a terminal: no line wrapped at 80
     total = tune.optimiser.trials + (1 if tune.baseline else 0)
     if quiet:
         outcome = run_tune(study, out, jobs, None, fresh)
@@ -65,9 +69,26 @@ def tune_one(study, out: Path, jobs: int = 1, quiet: bool = False, fresh: bool =
                 console.print(f"  {label:22s} {_ci(rec)}  failed {rec['n_failed']}/{rec['n_runs']}  "
                               + ", ".join(f"{k} = {_fmt(v, 6)}" for k, v in rec["params"].items())
                               + ("" if rec["trial"] < 0 else f"  (trial {rec['trial']})"), markup=False, highlight=False)
+    problem = _not_ok(study.name, b)
     console.print(f"{study.name}: {b['trials']} trials" + (" + baseline" if tune.baseline else "")
                   + f": {outcome.replayed} read back, {outcome.computed} computed "
-                  f"-> {out / study.name / 'trials.parquet'}, best.json", markup=False, highlight=False)
+                  f"-> {out / study.name / 'trials.parquet'}, best.json" + (f"; {problem}" if problem else ""),
+                  markup=False, highlight=False)
+    return problem
+
+
+def _not_ok(name, best):
+    """What makes a tune study's exit code 1: a best trial (the parameters it selects) with runs
+    that did not end ok, or none with a finite objective. Trials that fail are the search's results."""
+    rec = best.get("best")
+    if rec is None:
+        return None
+    if rec["status"] != "ok":
+        return f"{name}: no trial has a finite objective (best trial {rec['trial']}: {rec['n_failed']} of " \
+               f"{rec['n_runs']} runs not ok)"
+    if rec["n_failed"]:
+        return f"{name}: the best trial ({rec['trial']}) has {rec['n_failed']} of {rec['n_runs']} runs not ok"
+    return None
 
 
 def register(app: typer.Typer) -> None:
@@ -90,7 +111,10 @@ def register(app: typer.Typer) -> None:
     ):
         """Tune a controller's parameters robustly: a seeded optimiser minimises a statistic of an
         indicator over the study's records x plant samples x noise seeds; resumable; writes
-        trials.parquet, best.json and selection.json."""
+        trials.parquet, best.json and selection.json.
+
+        Exit code: 0; 1 when a study's best trial has runs that did not end ok, or no trial has a
+        finite objective (said in its last line); 2 on bad input; 130 when interrupted."""
         from .loading import check_out as _check_out, load as _load
 
         studies = _load(config, set_, out, studies=study_, cuts=only_, verb="loading")
@@ -100,13 +124,16 @@ def register(app: typer.Typer) -> None:
                        f"{', '.join(repr(s.kind) for s in studies)} (use `rths run`)", err=True)
             raise typer.Exit(code=2)
         _check_out(out, studies)
+        failed = None
         try:
             for i in tunes:
                 study = studies[i]
                 if study.deferred:
                     study = _load(config, set_, out, only=study.index, studies=study_, cuts=only_)[0]
-                tune_one(study, out, jobs, quiet, fresh)
+                failed = tune_one(study, out, jobs, quiet, fresh) or failed
         except KeyboardInterrupt:
             typer.echo(f"interrupted: every finished trial and run is stored under {out}; the same command resumes",
                        err=True)
             raise typer.Exit(code=130) from None
+        if failed:
+            raise typer.Exit(code=1)

@@ -2,10 +2,11 @@
 # Regression baseline: a fast subset of the main paths (tracking of a sine and a chirp through
 # every controller type, a sweep axis, and a short virtual RTHS), a few seconds on 2 cores.
 #   rths run example:baseline --out /tmp/bl -q
-#   rths check /tmp/bl --baseline results/baselines            # CI: exit 0 when nothing moved
-#   rths check /tmp/bl --baseline results/baselines --update   # after an intended change only
-# results/baselines/<study>/ holds the stored indicators.parquet, summary.parquet and runs/*.json.
-description: regression baseline for `rths check` (results/baselines/)
+#   rths check /tmp/bl --baseline example:baseline                          # CI: exit 0 when nothing moved
+#   rths check /tmp/bl --baseline rths/data/baselines/baseline --update     # in a clone, after an intended change only
+# rths/data/baselines/baseline/<study>/ (package data: example:baseline) holds the stored indicators.parquet,
+# summary.parquet and runs/*.json.
+description: regression baseline for `rths check` (--baseline example:baseline)
 defaults:
   sample_rate_hz: 1024
   substeps: 2

@@ -5,9 +5,11 @@ study, ``nominal_models.parquet``) or a root whose sub-folders are study folders
 
 Figures of a tracking / vRTHS study (what the folder has no data for is skipped):
 
-* ``j_bars_<study>.png``: mean and standard deviation of J1-J3 per controller and sweep point
-  (``summary.parquet``; paper Figs. 7, 11, 19, 26); ``ate_bars_<study>.png`` (ATE max / mean)
-  and ``jglobal_bars_<study>.png`` (J4-J9, vRTHS) likewise;
+* ``j_bars_<study>.png``: mean of J1-J3 per controller and sweep point as bars, the standard
+  deviation over its runs as error bars (``summary.parquet``; paper Figs. 7, 11, 19, 26), the
+  value axis logarithmic in a panel where one bar dwarfs the rest (more than
+  ``common.DWARF_RATIO`` = 20 times the median of the others); ``ate_bars_<study>.png`` (ATE
+  max / mean) and ``jglobal_bars_<study>.png`` (J4-J9, vRTHS) likewise;
 * ``j_signals_<study>.png``: J1-J3 per signal and controller (``indicators.parquet``), when each
   (signal, controller) pair is one run (no sweep) and there are at most 20 signals;
 * from ``histories/`` (``save_histories: true``), for one run per (signal, controller) (the

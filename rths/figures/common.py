@@ -220,12 +220,60 @@ def _ok_counts(df, summary, axes, cols) -> list[int]:
     return out
 
 
-def _bar_labels(ax, bars, values, fontsize=7):
-    ax.bar_label(bars, labels=["n/a" if np.isnan(v) else f"{v:.3g}" for v in values], fontsize=fontsize,
-                 padding=1, rotation=90 if len(values) > 4 else 0)
+DWARF_RATIO = 20.0
+"""A bar chart's value axis is logarithmic when its largest bar is more than this many times the
+median of the others (``none`` against the controllers that track): on a linear axis the others
+would be a few pixels high."""
+
+
+def dwarfs(values) -> bool:
+    """Whether the largest of the finite ``values`` (in magnitude) is more than
+    :data:`DWARF_RATIO` times the median magnitude of the others (at least two values)."""
+    v = np.abs(np.asarray(values, float))
+    v = v[np.isfinite(v)]
+    if len(v) < 2:
+        return False
+    k = int(np.argmax(v))
+    return bool(v[k] > DWARF_RATIO * float(np.median(np.delete(v, k))))
+
+
+def value_scale(ax, values) -> str:
+    """Set the value axis of ``ax`` by :func:`dwarfs`: ``log`` when one bar dwarfs the rest and
+    every bar is > 0; ``symlog`` when it does and one is <= 0 (a J1 of 0 ms: linear up to the
+    median of the others' nonzero magnitudes); else linear. Returns the scale set."""
+    if not dwarfs(values):
+        return "linear"
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    if (v > 0).all():
+        ax.set_yscale("log")
+        return "log"
+    a = np.abs(v)
+    rest = np.sort(a)[:-1]
+    rest = rest[rest > 0]
+    ax.set_yscale("symlog", linthresh=float(np.median(rest)) if len(rest) else float(a.max()) / 100.0)
+    return "symlog"
+
+
+def _mean_std_labels(ax, x, mean, std, fontsize=7):
+    """Each bar's ``mean`` (``mean ± std``) above its error bar (below it for a negative mean)."""
+    rotation = 90 if len(x) > 4 else 0
+    for xi, m, sd in zip(x, mean, std):
+        if not np.isfinite(m):
+            ax.annotate("n/a", (xi, 0.0), xytext=(0, 2), textcoords="offset points", ha="center", va="bottom",
+                        fontsize=fontsize, rotation=rotation)
+            continue
+        spread = sd if np.isfinite(sd) else 0.0
+        up = m >= 0
+        ax.annotate(f"{m:.3g}" + (f" ± {sd:.2g}" if np.isfinite(sd) else ""), (xi, m + spread if up else m - spread),
+                    xytext=(0, 2 if up else -2), textcoords="offset points", ha="center",
+                    va="bottom" if up else "top", fontsize=fontsize, rotation=rotation)
 
 
 def _bars_mean_std(w: _Writer, summary, axes, cols, study, stem, title, ncols=3, df=None):
+    """One panel per indicator: a bar per controller (and sweep point) at the mean of its ok
+    runs, the standard deviation over those runs (signals and records, or plant samples) as an
+    error bar; the value axis logarithmic where one bar dwarfs the rest (:func:`value_scale`)."""
     cols = [c for c in cols if f"{c}_mean" in summary.columns and summary[f"{c}_mean"].notna().any()]
     if not cols or summary.empty:
         return
@@ -237,23 +285,23 @@ def _bars_mean_std(w: _Writer, summary, axes, cols, study, stem, title, ncols=3,
     fig = _figure(min(width_per * ncols, 18), 3.2 * nrows + 1.4)
     x = np.arange(n)
     slanted = n > 2 or max(map(len, labels)) > 12
+    handles = {}
     for i, c in enumerate(cols):
         ax = fig.add_subplot(nrows, ncols, i + 1)
         mean = summary[f"{c}_mean"].to_numpy(float)
         std = summary[f"{c}_std"].to_numpy(float) if f"{c}_std" in summary.columns else np.full(n, np.nan)
-        with_std = bool(np.isfinite(std).any())  # no std at all where each bar is one run
-        b1 = ax.bar(x - 0.2 if with_std else x, np.nan_to_num(mean), 0.4 if with_std else 0.6, label="mean",
-                    color="tab:blue")
-        handles = [b1]
-        if with_std:
-            b2 = ax.bar(x + 0.2, np.nan_to_num(std), 0.4, label="standard deviation", color="tab:orange")
-            handles.append(b2)
+        scale = value_scale(ax, mean)
+        bars = ax.bar(x, np.nan_to_num(mean), 0.6, label="mean", color="tab:blue")
+        handles.setdefault("mean", bars)
+        spread = np.isfinite(mean) & np.isfinite(std)  # no std where a bar is one run
+        if spread.any():
+            eb = ax.errorbar(x[spread], mean[spread], yerr=std[spread], fmt="none", ecolor="black", elinewidth=1.0,
+                             capsize=3, label="± 1 standard deviation over the runs of a bar")
+            handles.setdefault("std", eb)
         if n <= 10:
-            _bar_labels(ax, b1, mean)
-            if with_std:
-                _bar_labels(ax, b2, std)
+            _mean_std_labels(ax, x, mean, std)
             ax.margins(y=0.18)
-        ax.set_title(indicator_label(c), fontsize=10)
+        ax.set_title(indicator_label(c) + ("" if scale == "linear" else f" ({scale} scale)"), fontsize=10)
         ax.set_ylabel(indicator_label(c))
         if n <= 60:
             ax.set_xticks(x, labels, rotation=30 if slanted else 0, ha="right" if slanted else "center", fontsize=8)
@@ -267,8 +315,9 @@ def _bars_mean_std(w: _Writer, summary, axes, cols, study, stem, title, ncols=3,
     else:
         sub = ""
     fig.suptitle(f"{study}: {title}{sub}", fontsize=11)
-    fig.legend(handles=handles, loc="outside lower center", ncols=2, fontsize=8)
-    w.save(fig, stem, f"{title} per controller{' and sweep point' if axes else ''}{sub} ({SUMMARY_FILE})")
+    fig.legend(handles=list(handles.values()), loc="outside lower center", ncols=2, fontsize=8)
+    w.save(fig, stem, f"{title} per controller{' and sweep point' if axes else ''}{sub}, standard deviation as "
+                      f"error bars ({SUMMARY_FILE})")
 
 
 def _bars_per_signal(w: _Writer, df, study):
@@ -289,11 +338,12 @@ def _bars_per_signal(w: _Writer, df, study):
     x = np.arange(n)
     for i, c in enumerate(cols):
         ax = fig.add_subplot(len(cols), 1, i + 1)
-        for j, ctrl in enumerate(controllers):
-            vals = [table.loc[(s, ctrl), c] if (s, ctrl) in table.index and table.loc[(s, ctrl), "status"] == "ok"
-                    else np.nan for s in signals]
+        panel = [[table.loc[(s, ctrl), c] if (s, ctrl) in table.index and table.loc[(s, ctrl), "status"] == "ok"
+                  else np.nan for s in signals] for ctrl in controllers]
+        scale = value_scale(ax, np.asarray(panel, float).ravel())  # one controller dwarfing the rest: log
+        for j, (ctrl, vals) in enumerate(zip(controllers, panel)):
             ax.bar(x - 0.4 + bw * (j + 0.5), np.nan_to_num(np.asarray(vals, float)), bw, label=ctrl)
-        ax.set_ylabel(indicator_label(c))
+        ax.set_ylabel(indicator_label(c) + ("" if scale == "linear" else f"\n({scale} scale)"))
         ax.set_xticks(x, signals if i == len(cols) - 1 else [""] * n, rotation=30 if n > 3 else 0,
                       ha="right" if n > 3 else "center", fontsize=8)
         ax.grid(axis="y", alpha=0.3)

@@ -54,19 +54,21 @@ class SyntheticRecordSpec(_Frozen):
     type: Literal["synthetic"]
     seed: StrictInt = Field(ge=0, description="random seed; same seed, same record")
     duration_s: float = Field(20.0, gt=0, description="record length [s]")
-    dt: float = Field(0.005, gt=0, description="record step [s]")
-    pga_g: float = Field(0.4, gt=0, description="PGA of the generated record [g]")
-    omega_g: float = Field(15.6, gt=0, description="ground filter frequency [rad/s]")
-    zeta_g: float = Field(0.6, gt=0, description="ground filter damping ratio [-]")
+    dt: float = Field(0.005, gt=0, validate_default=True, description="record step [s]")
+    # upper bounds far beyond any ground motion, below what overflows the filter (omega_g^2, 2 zeta_g omega_g)
+    pga_g: float = Field(0.4, gt=0, le=100.0, description="PGA of the generated record [g]")
+    omega_g: float = Field(15.6, gt=0, le=1.0e6, description="ground filter frequency [rad/s]")
+    zeta_g: float = Field(0.6, gt=0, le=1.0e3, description="ground filter damping ratio [-]")
     envelope: tuple[float, float, float] = Field((2.0, 10.0, 0.3), description="(t1 [s], t2 [s], c [1/s])")
     name: Optional[str] = Field(None, description="label (default: synthetic-<seed>)")
 
     @field_validator("dt")
     @classmethod
-    def _dt_below_duration(cls, v, info):
+    def _dt_below_duration(cls, v, info):  # the default dt too (validate_default): duration_s: 1e-6 with no dt
         T = info.data.get("duration_s")
         if T is not None and v >= T:
-            raise ValueError(f"expected a step shorter than duration_s = {T}, found {v}")
+            raise ValueError(f"expected a step shorter than duration_s = {T:g} s (dt defaults to "
+                             f"{cls.model_fields['dt'].default:g} s), found {v:g}")
         return v
 
     @field_validator("envelope")
@@ -341,6 +343,8 @@ def load_record(spec, base_dir=Path("."), name: Optional[str] = None, fs: Option
     path = _resolve(spec.path, Path(base_dir))
     label = name or spec.name or Path(spec.path).stem
     if not path.is_file():
+        if path.is_dir():
+            raise InputFileError(path, f"record {label!r}: expected a record file ({SUPPORTED_FORMATS}), found a folder")
         raise InputFileError(path, f"record {label!r}: file not found (expected one of {SUPPORTED_FORMATS})")
     gm = read_record(path, spec.variable)
     return dataclasses.replace(gm, name=label)

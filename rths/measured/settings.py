@@ -85,7 +85,9 @@ def load_settings(model, config=None, flags=(), sets=()):
             path = tuple(p for p in err["loc"] if not (isinstance(p, str) and p[:1].isupper()))
             msg = err["msg"].removeprefix("Value error, ")
             if err["type"] == "extra_forbidden":
-                msg = "unknown key"
+                from ..study.locations import did_you_mean, keys_at
+
+                msg = "unknown key" + did_you_mean(err["loc"][-1], keys_at(model, tuple(err["loc"])[:-1]))
             elif "input" in err and isinstance(err["input"], (int, float, str, bool)) and err["type"] != "missing":
                 msg += f" (found {err['input']!r})"
             issues.append((f"{_where(source, _line_of(lines, path))}: {'.'.join(map(str, path)) or '<top>'}", msg))

@@ -4,10 +4,21 @@ Every controller of a perturbed study runs on the same plant samples, records an
 the perturbation draws depend on the study seed and the sample only, and the sensor-noise seed
 on the study seed and the sample's seed (:func:`rths.study.expand.noise_seed`). A *unit* is one
 sample (its ``seed``); a controller's values on a unit are its indicator on each case (signal or
-vRTHS case) of that sample. Per controller (and per point of the sweep axes that are neither
-perturbed nor a controller's), for each indicator:
+vRTHS case) of that sample. Two runs are paired when they share the sample, the case and the
+point of every sweep axis that is not a controller's: the columns of the perturbation (its
+perturbed keys, ``seed`` and ``trial``) name the sample and never split a comparison group.
 
-* ``n_runs``, ``n_failed`` and ``failure_rate`` (status ``diverged`` or ``error``, over all runs);
+With ``perturb.include_nominal`` the nominal trial (``trial`` 0: the configured plant) is paired
+like any sample but reported apart (``trials`` = ``nominal``): it is not a random draw, so it does
+not enter the bootstrap over the drawn samples (``trials`` = ``draws``), whose rows are the same
+with or without it. A group of fewer than two samples (the nominal, or ``samples: 1``) has no
+bootstrap interval (NaN): resampling one plant says nothing about the spread over plants.
+
+Per controller (and per point of the sweep axes that are neither perturbed nor a controller's),
+for each indicator:
+
+* ``n_samples`` (the units), ``n_runs``, ``n_failed`` and ``failure_rate`` (status ``diverged`` or
+  ``error``, over all runs);
 * ``mean`` over the ok runs (the only statistic that leaves failures out; ``failure_rate`` says
   how many);
 * quantiles (``q50``, ``q90``, ``q95`` by default) with every failure counted as +inf: a
@@ -21,12 +32,15 @@ each with a percentile bootstrap confidence interval (``_lo``, ``_hi``): B resam
 a pair are paired too.
 """
 
+import re
 import warnings
 
 import numpy as np
 import pandas as pd
 
+from ..study.sweep import NOT_CONFIG_KEYS, SEED_KEY, TRIAL_KEY
 from .layout import PAIRED_FILE
+
 DEFAULT_QUANTILES = (0.5, 0.9, 0.95)
 DEFAULT_BOOTSTRAP = 1000
 DEFAULT_LEVEL = 0.95
@@ -126,54 +140,127 @@ def _arm_labels(df, ctrl_axes):
     return labels if ctrl_axes else list(df["controller"])
 
 
-def paired_table(df: pd.DataFrame, axes, perturbed=(), seed_key: str = "seed", indicators=None,
+NOMINAL_TRIAL = 0  # perturb.include_nominal: trial 0 is the configured plant (rths.study.sweep)
+TRIALS_COLUMN = "trials"  # which samples a row summarises: "draws" (the random draws) or "nominal"
+
+
+def sample_columns(config) -> list[str]:
+    """The columns that name a run's plant sample in a perturbed study: the perturbed keys, the
+    sample ``seed`` and, with ``include_nominal``, the ``trial``. A summary over the samples
+    groups by none of them."""
+    return [*config.perturb.params, *NOT_CONFIG_KEYS] if getattr(config, "perturb", None) is not None else []
+
+
+def trials_of(df: pd.DataFrame, trial_key: str = TRIAL_KEY):
+    """Per row, which samples it belongs to: ``nominal`` (``trial`` 0, the configured plant of
+    ``perturb.include_nominal``) or ``draws`` (the random draws; every row when there is no
+    ``trial`` column)."""
+    if trial_key not in df.columns:
+        return np.full(len(df), "draws", dtype=object)
+    return np.where(df[trial_key].to_numpy() == NOMINAL_TRIAL, "nominal", "draws").astype(object)
+
+
+def paired_table(df: pd.DataFrame, axes, perturbed=(), seed_key: str = SEED_KEY, indicators=None,
                  quantiles=DEFAULT_QUANTILES, n_boot: int = DEFAULT_BOOTSTRAP, level: float = DEFAULT_LEVEL,
-                 seed: int = 0) -> pd.DataFrame:
+                 seed: int = 0, trial_key: str = TRIAL_KEY) -> pd.DataFrame:
     """The paired summary of an indicator table (see the module docstring): one row per
-    comparison group (point of the sweep axes that are neither ``perturbed`` keys nor a
-    controller's), controller arm and indicator. Units are the values of ``seed_key``."""
+    comparison group (point of the sweep axes that are neither the perturbation's columns --
+    ``perturbed`` keys, ``seed_key``, ``trial_key`` -- nor a controller's), set of samples
+    (``trials``: ``draws``, and ``nominal`` when ``trial_key`` holds the nominal trial 0),
+    controller arm and indicator. Units are the values of ``seed_key``.
+
+    Raises ValueError when the runs do not pair: a run without a sample seed, a seed in two
+    trials, or two runs of one arm on the same sample and case (a column that is not accounted
+    for splits them)."""
     indicators = list(indicators) if indicators else default_indicators(df)
+    sample_cols = {*perturbed, seed_key, trial_key}  # what names the plant sample: never a group axis
     ctrl_axes = [a for a in axes if a.startswith("controllers.")]
-    group_axes = [a for a in axes if a not in ctrl_axes and a != seed_key and a not in perturbed and a in df.columns]
+    group_axes = [a for a in axes if a not in ctrl_axes and a not in sample_cols and a in df.columns]
     frame = df.reset_index(drop=True).copy()
+    _check_samples(frame, seed_key, trial_key)
     frame["_arm"] = _arm_labels(frame, ctrl_axes)
+    frame["_trials"] = trials_of(frame, trial_key)
     out = []
     groups = frame.groupby(group_axes, sort=False, dropna=False) if group_axes else [((), frame)]
-    for g_i, (gkey, part) in enumerate(groups):
+    for g_i, (gkey, gpart) in enumerate(groups):
         gkey = gkey if isinstance(gkey, tuple) else (gkey,)
-        units = {u: i for i, u in enumerate(dict.fromkeys(part[seed_key]))}
-        cases = {c: i for i, c in enumerate(dict.fromkeys(part["signal"]))}
-        arms = list(dict.fromkeys(part["_arm"]))
-        idx = resample_indices(len(units), n_boot, bootstrap_rng(seed, g_i))
-        for ind in indicators:
-            mats = {}
-            for arm in arms:
-                sub = part[part["_arm"] == arm]
-                vals = sub[ind].to_numpy(dtype=float).copy()
-                vals[(sub["status"] != "ok").to_numpy()] = np.inf  # a failure: worse than any value
-                mat = np.full((len(units), len(cases)), np.nan)  # NaN: no run of this arm there
-                mat[sub[seed_key].map(units).to_numpy(), sub["signal"].map(cases).to_numpy()] = vals
-                mats[arm] = mat
-            for arm in arms:
-                mat = mats[arm]
-                row = {**dict(zip(group_axes, gkey)), "controller": arm, "indicator": ind}
-                present = ~np.isnan(mat)
-                row["n_runs"] = int(present.sum())
-                row["n_failed"] = int(np.isinf(mat).sum())
-                row["failure_rate"], row["failure_rate_lo"], row["failure_rate_hi"] = bootstrap_ci(
-                    np.where(present, np.isinf(mat), np.nan), _nanmean, indices=idx, level=level)
-                finite = np.where(np.isinf(mat), np.nan, mat)
-                row["mean"], row["mean_lo"], row["mean_hi"] = bootstrap_ci(finite, _nanmean, indices=idx, level=level)
-                for q in quantiles:
-                    name = _qname(q)
-                    row[name], row[f"{name}_lo"], row[f"{name}_hi"] = bootstrap_ci(
-                        mat, lambda x, q=q: _nanquantile_inf(x, q), indices=idx, level=level)
-                for other in arms:
-                    if other != arm:
-                        est, lo, hi = _win_ci(mat, mats[other], idx, level)
-                        row[f"win_vs_{other}"], row[f"win_vs_{other}_lo"], row[f"win_vs_{other}_hi"] = est, lo, hi
-                out.append(row)
+        for trials in ("draws", "nominal"):  # the draws' rows do not depend on the nominal's presence
+            part = gpart[gpart["_trials"] == trials]
+            if len(part):
+                head = {**dict(zip(group_axes, gkey)), TRIALS_COLUMN: trials}
+                out += _group_rows(part, head, seed_key, indicators, quantiles, n_boot, level, seed, g_i)
     return pd.DataFrame(out)
+
+
+_OUTPUT = re.compile(r"^(j\d+_|ate_|run_id$|status$|message$|wall_s$|kernel_s$|indicators_s$|capacity_)")
+
+
+def _check_samples(frame, seed_key, trial_key):
+    if seed_key not in frame.columns:
+        raise ValueError(f"paired_table: no {seed_key!r} column (the plant sample of each run)")
+    if frame[seed_key].isna().any():
+        raise ValueError(f"paired_table: {int(frame[seed_key].isna().sum())} run(s) without a sample "
+                         f"{seed_key!r}: they pair with nothing")
+    if trial_key in frame.columns:
+        if frame[trial_key].isna().any():
+            raise ValueError(f"paired_table: run(s) without a {trial_key!r} next to runs with one")
+        mixed = frame.groupby(seed_key)[trial_key].nunique()
+        if (mixed > 1).any():
+            raise ValueError(f"paired_table: sample {seed_key} {mixed[mixed > 1].index[0]} appears in several "
+                             f"{trial_key}s; expected one sample per trial")
+
+
+def _group_rows(part, head, seed_key, indicators, quantiles, n_boot, level, seed, g_i):
+    """The rows of one comparison group and set of samples: every arm, every indicator."""
+    units = {u: i for i, u in enumerate(dict.fromkeys(part[seed_key]))}
+    cases = {c: i for i, c in enumerate(dict.fromkeys(part["signal"]))}
+    arms = list(dict.fromkeys(part["_arm"]))
+    dup = part.duplicated(["_arm", seed_key, "signal"], keep=False)
+    if dup.any():
+        d = part[dup]
+        first = d[(d["_arm"] == d["_arm"].iloc[0]) & (d[seed_key] == d[seed_key].iloc[0])
+                  & (d["signal"] == d["signal"].iloc[0])]
+        differ = [c for c in first.columns if not c.startswith("_") and not _OUTPUT.match(c)
+                  and first[c].astype(str).nunique() > 1]
+        raise ValueError(f"paired_table: {len(first)} runs of {d['_arm'].iloc[0]} on sample {seed_key} "
+                         f"{d[seed_key].iloc[0]}, case {d['signal'].iloc[0]!r} in one comparison group "
+                         f"{head}; they differ in {', '.join(differ) or 'nothing'} (expected one run: "
+                         f"pass that column in axes)")
+    idx = resample_indices(len(units), n_boot, bootstrap_rng(seed, g_i))
+    one_unit = len(units) < 2  # a bootstrap over one sample: no interval
+    out = []
+    for ind in indicators:
+        mats = {}
+        for arm in arms:
+            sub = part[part["_arm"] == arm]
+            vals = sub[ind].to_numpy(dtype=float).copy()
+            vals[(sub["status"] != "ok").to_numpy()] = np.inf  # a failure: worse than any value
+            mat = np.full((len(units), len(cases)), np.nan)  # NaN: no run of this arm there
+            mat[sub[seed_key].map(units).to_numpy(), sub["signal"].map(cases).to_numpy()] = vals
+            mats[arm] = mat
+        for arm in arms:
+            mat = mats[arm]
+            row = {**head, "controller": arm, "indicator": ind}
+            present = ~np.isnan(mat)
+            row["n_samples"] = int(present.any(axis=1).sum())
+            row["n_runs"] = int(present.sum())
+            row["n_failed"] = int(np.isinf(mat).sum())
+            row["failure_rate"], row["failure_rate_lo"], row["failure_rate_hi"] = bootstrap_ci(
+                np.where(present, np.isinf(mat), np.nan), _nanmean, indices=idx, level=level)
+            finite = np.where(np.isinf(mat), np.nan, mat)
+            row["mean"], row["mean_lo"], row["mean_hi"] = bootstrap_ci(finite, _nanmean, indices=idx, level=level)
+            for q in quantiles:
+                name = _qname(q)
+                row[name], row[f"{name}_lo"], row[f"{name}_hi"] = bootstrap_ci(
+                    mat, lambda x, q=q: _nanquantile_inf(x, q), indices=idx, level=level)
+            for other in arms:
+                if other != arm:
+                    est, lo, hi = _win_ci(mat, mats[other], idx, level)
+                    row[f"win_vs_{other}"], row[f"win_vs_{other}_lo"], row[f"win_vs_{other}_hi"] = est, lo, hi
+            if one_unit:
+                row.update({k: np.nan for k in row if k.endswith(("_lo", "_hi"))})
+            out.append(row)
+    return out
 
 
 def _qname(q):
@@ -216,8 +303,7 @@ def write_paired(root, df, config, metadata=None):
     from .io import atomic_write_parquet
 
     cmp = getattr(config, "comparison", None)
-    perturbed = list(config.perturb.params) if config.perturb is not None else []
-    table = paired_table(df, config.axes, perturbed, indicators=getattr(cmp, "indicators", None),
+    table = paired_table(df, config.axes, sample_columns(config), indicators=getattr(cmp, "indicators", None),
                          quantiles=getattr(cmp, "quantiles", DEFAULT_QUANTILES),
                          n_boot=getattr(cmp, "bootstrap", DEFAULT_BOOTSTRAP),
                          level=getattr(cmp, "level", DEFAULT_LEVEL), seed=config.seed)

@@ -22,7 +22,7 @@ from ..signals import SignalSpec
 from ..simulate import prepare_tracking
 from ..indicators import global_indicator_names, global_indicators
 
-from ..columns import INDICATOR_COLUMNS, MEASUREMENT_COLUMNS  # noqa: F401
+from ..columns import INDICATOR_COLUMNS, MEASUREMENT_COLUMNS, TRUE_COLUMNS  # noqa: F401
 from ..results.io import atomic_write_parquet
 
 
@@ -37,6 +37,8 @@ def _history_table(res, q):
 
     cols = {"t_s": res.t, "d_m": res.d, "dc_m": res.dc, "dm_m": res.dm, "force_n": res.force,
             "dff_m": res.dff, "da_m": res.da, "dfb_m": res.dfb}
+    if res.x_true is not None:  # a sensor measures: d^m is the recorded reading, x_m the true piston position
+        cols["x_m"] = res.x_true
     for j in range(q):
         cols[f"xhat_{j + 1}"] = res.xhat[:, j]
     for name, values in res.histories.items():  # what a user's controller declares
@@ -147,12 +149,17 @@ def _finish_row(run, row, res, histories_dir):
     vrths = hasattr(res, "ns_floors")
     if vrths:
         row.update({k: np.nan for k in global_indicator_names(res.ref_floors.shape[1], settings.profile)})
+    if res.x_true is not None:
+        row.update({col: np.nan for col in TRUE_COLUMNS.values()})
     if res.status != "ok":
         row.update(status=res.status, message=res.reason, fail_time_s=res.fail_time_s)
         if res.capacity_limit == res.capacity_limit:  # a capacity status: the limit and the value that reached it
             row.update(capacity_limit=res.capacity_limit, capacity_value=res.capacity_value)
     else:
         row.update(tracking_indicators(res.d, res.dm, fs, settings))
+        if res.x_true is not None:  # J1-J3 of the true piston position beside those of the recorded reading
+            true = tracking_indicators(res.d, res.x_true, fs, settings)
+            row.update({col: true[key] for key, col in TRUE_COLUMNS.items()})
         if vrths:
             row.update(global_indicators(res.ref_floors, res.ns_floors, fs, settings, res.dm))
     row["indicators_s"] = perf_counter() - t_ind

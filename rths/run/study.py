@@ -53,19 +53,33 @@ class RunCounts:
 
     total: int = 0
     reused: int = 0
-    computed: int = 0  # no stored result
+    computed: int = 0  # no stored result (with fresh: every run)
     recomputed: int = 0  # a stored result that was stale (parameters, code), an error, or unreadable
     failed: int = 0  # rows with status error after this invocation
     diverged: int = 0
     capacity: int = 0  # rows that ended at the actuator's capacity (force_capacity, stroke_capacity, ...)
     unreadable: list = field(default_factory=list)  # run files that were corrupt or truncated
+    fresh: bool = False  # --fresh: every run computed, no stored one read (so none is "stale")
 
     def line(self, name=None):
         head = f"{name}: " if name else ""
-        return (f"{head}{self.total} runs: {self.reused} reused, {self.computed} computed, "
-                f"{self.recomputed} recomputed (stale), {self.failed} failed"
+        done = (f"{self.computed} computed fresh (--fresh)" if self.fresh else
+                f"{self.computed} computed, {self.recomputed} recomputed (stale)")
+        return (f"{head}{self.total} runs: {self.reused} reused, {done}, {self.failed} failed"
                 + (f", {self.diverged} diverged" if self.diverged else "")
                 + (f", {self.capacity} at the actuator's capacity" if self.capacity else ""))
+
+    def not_ok(self, capacity: bool = True) -> int:
+        """The runs that did not end ok: errors and divergences, and with ``capacity`` those at the
+        actuator's capacity (what makes ``rths run`` exit 1)."""
+        return self.failed + self.diverged + (self.capacity if capacity else 0)
+
+    def __add__(self, other: "RunCounts") -> "RunCounts":
+        """Two studies' counts together (the last line of an invocation of several)."""
+        return RunCounts(self.total + other.total, self.reused + other.reused, self.computed + other.computed,
+                         self.recomputed + other.recomputed, self.failed + other.failed,
+                         self.diverged + other.diverged, self.capacity + other.capacity,
+                         self.unreadable + other.unreadable, self.fresh or other.fresh)
 
 
 @dataclass
@@ -177,7 +191,8 @@ def compute_runs(study, root, jobs: int = 1, progress=None, executor: str = "aut
         if verdict == "corrupt":
             counts.unreadable.append(str(path))
         todo.append((r, verdict))
-    counts.computed = sum(v == ABSENT for _, v in todo)
+    counts.fresh = fresh
+    counts.computed = len(todo) if fresh else sum(v == ABSENT for _, v in todo)
     counts.recomputed = len(todo) - counts.computed
     if progress:
         progress(len(results), counts.total, None)

@@ -3,7 +3,8 @@ files (read once before any run, so a bad file fails early)."""
 
 from ..errors import InputFileError
 from ..signals import read_displacement_csv, resolve
-from .locations import _line_of, _where
+from .locations import _line_of, _where, did_you_mean
+from .raw import dotted_problem
 
 
 def _check_sweep_targets(raw, lines, source):
@@ -29,7 +30,14 @@ def _check_sweep_targets(raw, lines, source):
             if len(rest) < 2:
                 issues.append((where, f"expected {'.'.join(group)}.NAME.FIELD"))
             elif rest[0] not in names:
-                issues.append((where, f"no {group[-1][:-1]} named {rest[0]!r} (have: {', '.join(names)})"))
+                issues.append((where, f"no {group[-1][:-1]} named {rest[0]!r} (have: {', '.join(map(str, names))})"
+                                      f"{did_you_mean(rest[0], names)}"))
+    # a key through a list (sensors.0.enabled) names one of its elements (perturb.params and
+    # sensitivity.params: the schema's check, which looks at the validated values)
+    for key, path in keyed:
+        problem = dotted_problem(raw, str(key))
+        if problem:
+            issues.append((f"{_where(source, _line_of(lines, path))}: {'.'.join(path)}", problem))
     return issues
 
 
@@ -53,6 +61,10 @@ def _check_signal_files(raw, lines, source, base_dir):
             where = _where(source, _line_of(lines, path_key))
             label = f"record {name_for_error!r}: " if name_for_error else ""
             issues.append((f"{where}: {'.'.join(path_key)}", label + str(exc)))
+        except OSError as exc:  # a path the system refuses to look at (a name too long, ...)
+            where = _where(source, _line_of(lines, path_key))
+            issues.append((f"{where}: {'.'.join(path_key)}", f"{resolve(path, base_dir)}: cannot read the file "
+                                                             f"({exc.strerror or exc})"))
 
     def read_csv(path, node):
         read_displacement_csv(path)

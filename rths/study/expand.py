@@ -12,7 +12,7 @@ from pydantic import ValidationError
 from ..errors import ConfigError
 from ..signals import CsvSignal, ReferenceResponseSignal, read_displacement_csv, resolve
 from .locations import _line_of, _validation_issues, _where
-from .raw import _fill_controller_types, set_dotted
+from .raw import DottedKeyError, _fill_controller_types, path_of, set_dotted
 from .refs import _resolve_identified
 from .schema import StudyConfig
 from .sweep import NOT_CONFIG_KEYS, SEED_KEY, group_points
@@ -156,8 +156,15 @@ def _run_count_issues(config, lines, source):
 
 def _case_issues(cfg, case_name, duration, path, lines, source):
     """A run's length and its evaluation window, checked against the case's duration."""
+    import math
+
     issues = []
     n = duration * cfg.sample_rate_hz
+    if not math.isfinite(n):  # 1e308 s, or a duration times 1e308 Hz: more ticks than a float holds
+        issues.append((f"{_where(source, _line_of(lines, path))}: {'.'.join(path)}",
+                       f"{duration:g} s at {cfg.sample_rate_hz:g} Hz is more ticks than a number can hold; expected "
+                       f"at most {MAX_TICKS} ticks per run (shorten duration_s or lower sample_rate_hz)"))
+        return issues  # and nothing else about this case: its window is measured in those ticks
     if n > MAX_TICKS:
         issues.append((f"{_where(source, _line_of(lines, path))}: {'.'.join(path)}",
                        f"{duration:g} s at {cfg.sample_rate_hz:g} Hz is {n:.3g} ticks per run; expected at most "
@@ -179,6 +186,35 @@ def _case_issues(cfg, case_name, duration, path, lines, source):
     return issues
 
 
+def identify_issues(cfg, lines, source):
+    """The simulated tests of an identification study (its chirp and its delay test), checked for
+    their length in ticks as a run's is (``sample_rate_hz: 1e308`` would ask for inf samples)."""
+    if cfg.identification.data is not None:  # measured: nothing is simulated
+        return []
+    issues = []
+    for name in ("signal", "delay_test"):
+        path = ("identification", name)
+        duration = getattr(cfg.identification, name).duration_s
+        n = duration * cfg.sample_rate_hz
+        line = lines.get(path) or lines.get(("sample_rate_hz",)) or _line_of(lines, path)  # the test's, else the rate's
+        where = f"{_where(source, line)}: {'.'.join(path)}"
+        if not n <= MAX_TICKS:  # inf too
+            issues.append((where, f"{duration:g} s at {cfg.sample_rate_hz:g} Hz is {n:.3g} ticks; expected at most "
+                                  f"{MAX_TICKS} (shorten duration_s or lower sample_rate_hz)"))
+        elif n < 2:
+            issues.append((where, f"{duration:g} s at {cfg.sample_rate_hz:g} Hz is fewer than 2 ticks"))
+    return issues
+
+
+def _axis_line(lines, key):
+    """The line of a sweep, zip or perturbation key (``key`` as the file writes it)."""
+    for path in lines:
+        if path and path[-1] == key and (path[:1] == ("sweep",) or path[:2] == ("perturb", "params")
+                                         or path[:2] == ("sensitivity", "params")):
+            return lines[path]
+    return _line_of(lines, ("sweep",)) or _line_of(lines, ("perturb",)) or _line_of(lines, ("sensitivity",))
+
+
 def expand_runs(config: StudyConfig, raw: dict, lines: dict, source: str, base_dir: Path, refs=None):
     """Every (sweep point, case, controller) as a run dict, one per configured run.
 
@@ -198,20 +234,33 @@ def expand_runs(config: StudyConfig, raw: dict, lines: dict, source: str, base_d
         point = [v for _, v in pairs]
         if axes:
             raw_c = copy.deepcopy(raw)
+            label = ", ".join(f"{k}={v!r}" for k, v in zip(axes, point))
+            # a swept value's problems are at its sweep (or perturbation) key's line
+            point_lines, bad = dict(lines), []
             for key, value in pairs:
                 if key not in NOT_CONFIG_KEYS:
-                    set_dotted(raw_c, key, value)
+                    try:
+                        set_dotted(raw_c, key, value)
+                    except DottedKeyError as exc:
+                        bad.append((f"[sweep {label}] {_where(source, _axis_line(lines, key))}: sweep.{key}", str(exc)))
+                        continue
+                    target = path_of(raw_c, key)
+                    for p in [p for p in point_lines if p[:len(target)] == target]:
+                        del point_lines[p]
+                    point_lines[target] = _axis_line(lines, key)
+            if bad:
+                issues += bad
+                continue
             _fill_controller_types(raw_c)
-            ref_issues = _resolve_identified(raw_c, lines, source, base_dir, refs)
-            ref_issues += _resolve_blocks(raw_c, lines, source, base_dir)
+            ref_issues = _resolve_identified(raw_c, point_lines, source, base_dir, refs)
+            ref_issues += _resolve_blocks(raw_c, point_lines, source, base_dir)
             if ref_issues:
                 issues += ref_issues
                 continue
             try:
                 cfg = StudyConfig.model_validate(raw_c)
             except ValidationError as exc:
-                label = ", ".join(f"{k}={v!r}" for k, v in zip(axes, point))
-                issues += _validation_issues(exc, raw_c, lines, source, prefix=f"[sweep {label}] ")
+                issues += _validation_issues(exc, raw_c, point_lines, source, prefix=f"[sweep {label}] ")
                 continue
         else:
             cfg = config
@@ -224,7 +273,10 @@ def expand_runs(config: StudyConfig, raw: dict, lines: dict, source: str, base_d
             if x.get("type") == "band_limited_noise" and x.get("seed") is None:
                 x["seed"] = noise_seed(cfg.seed, sample_seed, stream=i + 1)
         for case_name, case_params, case_cols, duration, case_path in _cases(cfg, base_dir, digests, durations):
-            issues += _case_issues(cfg, case_name, duration, case_path, lines, source)
+            found = _case_issues(cfg, case_name, duration, case_path, lines, source)
+            if found:  # a case that cannot run has no runs (their lengths are what is wrong)
+                issues += found
+                continue
             for ctrl_name, ctrl in cfg.controllers.items():
                 axis_values = {
                     k: (v if _axis_applies(k, case_name, ctrl_name) else None) for k, v in zip(axes, point)

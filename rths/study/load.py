@@ -3,15 +3,16 @@ blocks, validate, expand. Every problem of a file is reported at once as
 ``FILE:LINE: dotted.path: message`` (:class:`rths.errors.ConfigError`)."""
 
 import copy
-import os
+import traceback
 from pathlib import Path
 
 from pydantic import ValidationError
 
-from ..errors import ConfigError
+from ..errors import ConfigError, RthsError
 from .checks import _check_signal_files, _check_sweep_targets
-from .expand import expand_runs
-from .locations import INTERNAL_ERROR, _issue_order, _line_of, _validation_issues, _where
+from .expand import expand_runs, identify_issues
+from .locations import (INTERNAL_ERROR, _issue_order, _line_of, _validation_issues, _where, catch_all_enabled,
+                        did_you_mean)
 from .raw import _deep_merge, _fill_controller_types, _set_override
 from .refs import _RefContext, _resolve_identified
 from .schema import KINDS, RUN_KINDS, Study, plain_raw
@@ -39,8 +40,10 @@ def _read_file(path):
     extra = set(raw) - {"studies", "defaults", "description"}
     studies, defaults = raw["studies"], raw.get("defaults") or {}
     if extra or not isinstance(studies, list) or not studies or not isinstance(defaults, dict):
+        unknown = "".join(f"; unknown key {k!r}{did_you_mean(k, ('studies', 'defaults', 'description'))}"
+                          for k in sorted(map(str, extra)))
         raise ConfigError([(f"{source}:1", "a multi-study file holds `studies:` (a list of studies) and an "
-                                           "optional `defaults:` mapping" + (f"; unknown keys {sorted(extra)}" if extra else ""))])
+                                           "optional `defaults:` mapping" + unknown)])
     out = []
     for i, st in enumerate(studies):
         if not isinstance(st, dict):
@@ -60,6 +63,13 @@ def load_study(path, overrides: list[str] = (), out_dir=None) -> Study:
     return studies[0]
 
 
+def _internal_error(exc) -> str:
+    """The catch-all's message: what was raised and where in rths (for the report)."""
+    frames = [f for f in traceback.extract_tb(exc.__traceback__) if f"{Path(__file__).parents[1]}" in f.filename]
+    site = f" at {Path(frames[-1].filename).name}:{frames[-1].lineno}" if frames else ""
+    return f"{INTERNAL_ERROR} ({type(exc).__name__}{site}: {exc}); please report it"
+
+
 def load_studies(path, overrides: list[str] = (), out_dir=None, only=None, studies=None, cuts=(),
                  notes=None, verb="running") -> list:
     """Every study of a config file, validated and expanded.
@@ -74,7 +84,22 @@ def load_studies(path, overrides: list[str] = (), out_dir=None, only=None, studi
     (``--only KEY=NAME,...``) keep only the named entries of a mapping, after every override.
     In a file with ``studies:``, an override or cut whose key begins with a study's name
     applies to that study only (:mod:`rths.study.select`, which has the rule for ambiguous keys).
+
+    An internal error (a bug of rths, not a problem of the file) is reported as the issue
+    ``rths could not check this config (...); please report it``, unless the catch-all is off
+    (``RTHS_NO_CATCH_ALL=1``, :func:`rths.study.locations.catch_all_enabled`): then it propagates.
     """
+    try:
+        return _load_studies(path, overrides, out_dir, only, studies, cuts, notes, verb)
+    except (ConfigError, RthsError):
+        raise
+    except Exception as exc:  # noqa: BLE001 - a bug of ours; the user still gets the file and a message
+        if not catch_all_enabled():
+            raise
+        raise ConfigError([(str(path), _internal_error(exc))]) from None
+
+
+def _load_studies(path, overrides, out_dir, only, studies, cuts, notes, verb):
     path = Path(path)
     source = str(path)
     try:
@@ -82,11 +107,13 @@ def load_studies(path, overrides: list[str] = (), out_dir=None, only=None, studi
     except RecursionError:
         raise ConfigError([(source, "nesting too deep; expected a config")]) from None
     names = [raw.get("study") for raw, _ in entries]
+    # a name that is not text (a list, a mapping) names no study: the schema reports it in its study
+    names = [n if isinstance(n, str) else None for n in names]
     sets, kept, line_issues = parse_items(overrides, cuts, names, multi)  # the command line's, reported last
     for i, (raw, lines) in enumerate(entries):  # every override first, then every cut; then what reads what
         for item in sets:
             if item.scope is None or item.scope == names[i]:
-                _set_override(raw, lines, item.key, item.value, names[i] if multi else None)
+                line_issues += _set_override(raw, lines, item.key, item.value, names[i] if multi else None, source)
     cut_found, cut_issues, cut_notes = set(), [[] for _ in entries], [[] for _ in entries]
     for i, (raw, _) in enumerate(entries):
         label = f"study {names[i]}: " if multi else ""
@@ -125,11 +152,13 @@ def load_studies(path, overrides: list[str] = (), out_dir=None, only=None, studi
             loaded.append(study)
         except ConfigError as exc:
             issues += exc.issues
-        except Exception as exc:  # noqa: BLE001 - a bug of ours; the user still gets file and message
-            if os.environ.get("RTHS_DEBUG"):
+        except RthsError as exc:  # rths's own error about a file the study reads: it names that file
+            issues.append((source, str(exc)))
+        except Exception as exc:  # noqa: BLE001 - a bug of ours; the other studies are still checked
+            if not catch_all_enabled():
                 raise
-            issues.append((source, f"{INTERNAL_ERROR} ({type(exc).__name__}: {exc}); please report it"))
-    dup = {n for n in names if names.count(n) > 1}
+            issues.append((source + (f" (study {names[i]})" if multi and names[i] else ""), _internal_error(exc)))
+    dup = {n for n in names if n is not None and names.count(n) > 1}
     if dup:
         issues.append((source, f"study names must be unique in a file, found {sorted(dup)} more than once"))
     issues += line_issues
@@ -157,6 +186,8 @@ def _load_one(raw, lines, source, base_dir, out_dir, earlier, entries, issues=()
         config = KINDS[kind].model_validate(checked)
     except ValidationError as exc:
         issues += _validation_issues(exc, checked, lines, source)
+    if kind == "identify" and not issues:
+        issues += identify_issues(config, lines, source)
     if issues:
         raise ConfigError(sorted(issues, key=_issue_order))
     if kind == "tune":

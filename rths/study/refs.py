@@ -6,7 +6,7 @@ from pathlib import Path
 from ..errors import InputFileError
 from ..identification.results import load_identified_nominal, load_identified_scalar, load_identified_vector
 from ..signals import resolve
-from .locations import _line_of, _where
+from .locations import _line_of, _where, did_you_mean
 from .sweep import SweepError, sweep_groups
 
 
@@ -56,11 +56,18 @@ class _RefContext:
         return None
 
 
+MAX_PLACEHOLDER_Q = 64
+"""A placeholder vector has the controller's q entries when q is an integer up to this (every
+controller's q is at most 8); else 4, and the controller's validation reports q."""
+
+
 def _placeholder(key, ref, spec):
     """A valid stand-in for a reference to results that do not exist yet (validation only)."""
     from ..nominal import PAPER_TABLE4
 
-    q = spec.get("q", 4) if isinstance(spec.get("q", 4), int) else 4
+    q = spec.get("q", 4)
+    if type(q) is not int or not 1 <= q <= MAX_PLACEHOLDER_Q:
+        q = 4  # the field's own validation names a q that is not one (1e30, 10**30, -1)
     if key == "nominal":
         num, den = PAPER_TABLE4.get(ref.get("order", 2), PAPER_TABLE4[2])
         return {"numerator": list(num), "denominator": list(den), "source": "placeholder"}
@@ -86,6 +93,13 @@ def _tuned_placeholder(raw, key):
     return rng.get("low", (rng.get("choices") or [None])[0])
 
 
+def _exists(path) -> bool:
+    try:
+        return path.exists()
+    except OSError:  # a name the system refuses (too long): no results there yet
+        return False
+
+
 def _read_selection(path, axis):
     import json
 
@@ -106,6 +120,68 @@ def _read_selection(path, axis):
     return axes[axis]
 
 
+def _resolve_one(spec, name, key, ref, lines, source, base_dir, refs):
+    """Resolve the reference ``ref`` of ``controllers.NAME.KEY`` in place; returns its issues."""
+    issues = []
+    path = ("controllers", name, key)
+    where = f"{_where(source, _line_of(lines, path + ('from',)))}: controllers.{name}.{key}"
+    allowed = {"from", "selected"} if "selected" in ref else IDENTIFIED_KEYS.get(key, set()) | {"from"}
+    if key not in IDENTIFIED_KEYS and "selected" not in ref:
+        issues.append((where, f"{{from: ...}} is accepted by {', '.join(IDENTIFIED_KEYS)}, "
+                              f"or by any field with `selected: AXIS`"))
+        return issues
+    if set(ref) - allowed or not isinstance(ref["from"], str):
+        extra = sorted(map(str, set(ref) - allowed))
+        issues.append((where, f"expected {{{', '.join(sorted(allowed))}}}, found keys {sorted(map(str, ref))}"
+                              + (f" (unknown key {extra[0]!r}{did_you_mean(extra[0], allowed)})" if extra else
+                                 f"; from: expected a path or study:NAME, found {ref['from']!r}")))
+        return issues
+    order, est = ref.get("order", 2), ref.get("estimator", "kf")
+    if key == "nominal" and (type(order) is not int or order not in (1, 2, 3, 4)):
+        issues.append((f"{where}.order", f"expected 1, 2, 3 or 4, found {order!r}"))
+        return issues
+    if key == "x0" and (not isinstance(est, str) or est not in IDENTIFIED_VECTORS):
+        issues.append((f"{where}.estimator", f"expected kf or ls, found {est!r}"))
+        return issues
+    if "selected" in ref and not isinstance(ref["selected"], str):
+        issues.append((f"{where}.selected", f"expected a sweep axis (dotted key), found {ref['selected']!r}"))
+        return issues
+    try:
+        target, study_name = refs.target(ref["from"], base_dir)
+    except ValueError as exc:
+        issues.append((f"{where}.from", str(exc)))
+        return issues
+    if study_name is not None and not _exists(target):
+        # an earlier study of this file that has not run yet
+        refs.deferred = True
+        if "selected" in ref:
+            value = refs.earlier_sweep_value(study_name, ref["selected"])
+            if value is None:
+                issues.append((f"{where}.selected", f"study {study_name!r} does not sweep {ref['selected']!r}"))
+                return issues
+            spec[key] = value
+        else:
+            spec[key] = _placeholder(key, ref, spec)
+        return issues
+    try:
+        if "selected" in ref:
+            spec[key] = _read_selection(target, ref["selected"])
+        elif key == "nominal":
+            num, den = load_identified_nominal(target, order)
+            spec[key] = {"numerator": num, "denominator": den,
+                         "source": f"{ref['from']} (order {order})"}
+        elif key == "x0":
+            spec[key] = load_identified_vector(target, IDENTIFIED_VECTORS[est])
+        elif key == "theta0":
+            spec[key] = load_identified_vector(target, "kfadc_theta0")
+        else:
+            spec[key] = load_identified_scalar(target, "pe_delay_ms")
+    except InputFileError as exc:
+        issues.append((f"{where}.from", str(exc)))
+    except OSError as exc:  # a path the system refuses to look at (a name too long, ...)
+        issues.append((f"{where}.from", f"{target}: cannot read the results ({exc.strerror or exc})"))
+    return issues
+
 def _resolve_identified(raw, lines, source, base_dir, refs=None):
     """Replace ``{from: PATH, ...}`` references to earlier results by their numbers.
 
@@ -125,56 +201,11 @@ def _resolve_identified(raw, lines, source, base_dir, refs=None):
         for key, ref in list(spec.items()):
             if not (isinstance(ref, dict) and "from" in ref):
                 continue
-            path = ("controllers", name, key)
-            where = f"{_where(source, _line_of(lines, path + ('from',)))}: controllers.{name}.{key}"
-            allowed = {"from", "selected"} if "selected" in ref else IDENTIFIED_KEYS.get(key, set()) | {"from"}
-            if key not in IDENTIFIED_KEYS and "selected" not in ref:
-                issues.append((where, f"{{from: ...}} is accepted by {', '.join(IDENTIFIED_KEYS)}, "
-                                      f"or by any field with `selected: AXIS`"))
-                continue
-            if set(ref) - allowed or not isinstance(ref["from"], str):
-                issues.append((where, f"expected {{{', '.join(sorted(allowed))}}}, found keys {sorted(map(str, ref))}"))
-                continue
-            order, est = ref.get("order", 2), ref.get("estimator", "kf")
-            if key == "nominal" and (type(order) is not int or order not in (1, 2, 3, 4)):
-                issues.append((f"{where}.order", f"expected 1, 2, 3 or 4, found {order!r}"))
-                continue
-            if key == "x0" and (not isinstance(est, str) or est not in IDENTIFIED_VECTORS):
-                issues.append((f"{where}.estimator", f"expected kf or ls, found {est!r}"))
-                continue
-            if "selected" in ref and not isinstance(ref["selected"], str):
-                issues.append((f"{where}.selected", f"expected a sweep axis (dotted key), found {ref['selected']!r}"))
-                continue
-            try:
-                target, study_name = refs.target(ref["from"], base_dir)
-            except ValueError as exc:
-                issues.append((f"{where}.from", str(exc)))
-                continue
-            if study_name is not None and not target.exists():
-                # an earlier study of this file that has not run yet
-                refs.deferred = True
-                if "selected" in ref:
-                    value = refs.earlier_sweep_value(study_name, ref["selected"])
-                    if value is None:
-                        issues.append((f"{where}.selected", f"study {study_name!r} does not sweep {ref['selected']!r}"))
-                        continue
-                    spec[key] = value
+            found = _resolve_one(spec, name, key, ref, lines, source, base_dir, refs)
+            if found:  # reported here, not again by the schema: a stand-in (or the field's default) meanwhile
+                issues += found
+                if key in IDENTIFIED_KEYS:
+                    spec[key] = _placeholder(key, ref if isinstance(ref.get("order"), int) else {}, spec)
                 else:
-                    spec[key] = _placeholder(key, ref, spec)
-                continue
-            try:
-                if "selected" in ref:
-                    spec[key] = _read_selection(target, ref["selected"])
-                elif key == "nominal":
-                    num, den = load_identified_nominal(target, order)
-                    spec[key] = {"numerator": num, "denominator": den,
-                                 "source": f"{ref['from']} (order {order})"}
-                elif key == "x0":
-                    spec[key] = load_identified_vector(target, IDENTIFIED_VECTORS[est])
-                elif key == "theta0":
-                    spec[key] = load_identified_vector(target, "kfadc_theta0")
-                else:
-                    spec[key] = load_identified_scalar(target, "pe_delay_ms")
-            except InputFileError as exc:
-                issues.append((f"{where}.from", str(exc)))
+                    spec.pop(key, None)
     return issues

@@ -5,10 +5,12 @@ A study YAML names signals and controllers; every (signal, controller) pair is a
 optional ``sweep`` of dotted keys multiplies them (cartesian product).
 """
 
+import math
+import sys
 from pathlib import Path
-from typing import Any, Literal, Optional, Union
+from typing import Annotated, Any, Literal, Optional, Union
 
-from pydantic import BaseModel, Field, field_validator, model_validator
+from pydantic import BaseModel, Discriminator, Field, Tag, field_validator, model_validator
 
 from ..controllers import ControllerSpec
 from ..ground_motions import RecordSpec
@@ -21,6 +23,7 @@ from ..sensors import SensorSpec
 from ..signals import SignalSpec
 from ..silva2020 import PartitionSpec
 from ..structures import StructureSpec
+from .dotted import DottedKeyError, _list_index
 from .sweep import SweepError, perturbation_group, sweep_groups
 
 
@@ -47,12 +50,35 @@ class Distribution(BaseModel):
                     or self.rel is not None:
                 raise ValueError("normal: expected std or rel_std (one of them), and optionally mean")
         else:
-            given = (self.low is not None and self.high is not None, self.rel is not None)
-            if sum(given) != 1 or self.std is not None or self.rel_std is not None or self.mean is not None:
+            given = (self.low is not None, self.high is not None, self.rel is not None)
+            if given not in ((True, True, False), (False, False, True)) or self.std is not None \
+                    or self.rel_std is not None or self.mean is not None:
                 raise ValueError("uniform: expected low and high, or rel")
             if self.low is not None and self.high <= self.low:
                 raise ValueError(f"uniform: expected low < high, found {self.low}, {self.high}")
         return self
+
+    def problem(self, base):
+        """Why the draws around the configured value ``base`` cannot be made in finite numbers
+        (a range or spread beyond the floats: 1e308 * (1 + rel)), or None."""
+        import math
+
+        if self.dist == "normal":
+            centre = self.mean if self.mean is not None else base
+            spread = self.std if self.std is not None else self.rel_std * abs(centre)
+            values = {"mean": centre, "std": spread}
+        elif self.rel is not None:
+            values = {"low": base * (1 - self.rel), "high": base * (1 + self.rel)}
+        else:
+            values = {"low": self.low, "high": self.high}
+        if self.dist == "uniform":
+            values["high - low"] = values["high"] - values["low"]
+        bad = [k for k, v in values.items() if not math.isfinite(v)]
+        if bad:
+            shown = ", ".join(f"{k} {v:g}" for k, v in values.items())
+            return (f"the {self.dist} distribution around {base:g} has {shown}; expected finite numbers (a smaller "
+                    f"{'rel' if self.rel is not None else 'rel_std' if self.rel_std is not None else 'range'})")
+        return None
 
     def draw(self, rng, base):
         if self.dist == "normal":
@@ -188,9 +214,15 @@ class _RunStudy(BaseModel):
             for key in self.perturb.params:
                 if key.split(".")[0] in ("study", "sweep", "perturb", "seed", "select", "comparison"):
                     raise ValueError(f"perturb.params.{key}: cannot perturb {key.split('.')[0]!r}")
+                if _dotted_problem(self, key):
+                    raise ValueError(f"perturb.params.{key}: {_dotted_problem(self, key)}")
                 value = _dotted_value(self, key)
                 if not isinstance(value, (int, float)) or isinstance(value, bool):
                     raise ValueError(f"perturb.params.{key}: expected a numeric parameter, found {value!r}")
+                problem = self.perturb.params[key].problem(value) if abs(value) <= sys.float_info.max \
+                    else f"expected a value within the floats (at most {sys.float_info.max:g}), found {value!r:.30}"
+                if problem:
+                    raise ValueError(f"perturb.params.{key}: {problem}")
         return self
 
     @model_validator(mode="after")
@@ -207,7 +239,11 @@ def _dotted_value(model, key):
     """The value at a dotted key of a validated config (attributes and mapping entries)."""
     node = model
     for part in key.split("."):
-        if isinstance(node, dict):
+        if isinstance(node, (list, tuple)):  # a list element: sensors.0.displacement_power
+            if not (part.isascii() and part.isdigit() and int(part) < len(node)):
+                return None
+            node = node[int(part)]
+        elif isinstance(node, dict):
             if part not in node:
                 return None
             node = node[part]
@@ -216,6 +252,23 @@ def _dotted_value(model, key):
                 return None
             node = getattr(node, part)
     return node
+
+
+def _dotted_problem(model, key):
+    """Why a dotted key addresses no value of a validated config (a list element beyond its end:
+    ``sensors.3.force_power`` with three sensors), or None."""
+    node, parts = model, key.split(".")
+    for i, part in enumerate(parts):
+        if isinstance(node, (list, tuple)):
+            try:
+                node = node[_list_index(list(node), part, parts[:i])]
+            except DottedKeyError as exc:
+                return str(exc)
+        elif isinstance(node, dict):
+            node = node.get(part)
+        else:
+            node = getattr(node, part, None)
+    return None
 
 
 def _check_names(mapping):
@@ -249,6 +302,17 @@ class ScalingSpec(BaseModel):
         return self.pga_g if self.pga_g is not None else self.factor
 
 
+def _partition_form(v):
+    """The union tag of ``vrths.partition``: the shorthand (text) or the mapping; anything else is
+    neither (one error saying both forms, not one per form)."""
+    if isinstance(v, str):
+        return PARTITION_SHORTHAND
+    return PARTITION_MAPPING if isinstance(v, (dict, PartitionSpec)) else None
+
+
+PARTITION_SHORTHAND, PARTITION_MAPPING = "PartitionShorthand", "PartitionSpec"  # tags; not keys of the data
+
+
 class VrthsSettings(BaseModel):
     """Virtual RTHS (``vrths:`` of a study): every record at every scaling, every controller."""
 
@@ -263,7 +327,11 @@ class VrthsSettings(BaseModel):
                                                 "the benchmark's partition, default: the protocol's (published 0, "
                                                 "rths 10)")
     duration_s: Optional[float] = Field(None, gt=0, description="part of each record used (default: all)")
-    partition: Optional[Union[Literal["silva2020"], PartitionSpec]] = Field(
+    partition: Optional[Annotated[
+        Union[Annotated[Literal["silva2020"], Tag(PARTITION_SHORTHAND)], Annotated[PartitionSpec, Tag(PARTITION_MAPPING)]],
+        Discriminator(_partition_form, custom_error_type="partition_form",
+                      custom_error_message="expected silva2020 or {type: silva2020, specimen, force_delay_ticks, m_e, "
+                                           "k_e, zeta_e}")]] = Field(
         None, description="silva2020 (or {type: silva2020, specimen, force_delay_ticks, m_e, k_e, zeta_e}): the RTHS "
                           "benchmark's partition (NS = structure - specimen at DOF 1, the reference the whole linear "
                           "structure); default: the seed paper's (the MR damper in the plant between the ground and "
@@ -308,11 +376,12 @@ def _protocol_defaults(data):
     v = data.get("vrths") if isinstance(data, dict) else None
     if not isinstance(v, dict) or v.get("partition") is None:
         return data
-    defaults = PROTOCOL_DEFAULTS.get(v.get("protocol") or "published")
+    protocol = v.get("protocol") or "published"
+    defaults = PROTOCOL_DEFAULTS.get(protocol) if isinstance(protocol, str) else None
     if defaults is None:
         return data  # the field's own validation names the bad protocol
     v = dict(v)
-    part = {"type": v["partition"]} if isinstance(v["partition"], str) else v["partition"]
+    part = {"type": v["partition"]} if v["partition"] == "silva2020" else v["partition"]  # else: named as written
     if isinstance(part, dict):
         v["partition"] = {"specimen": defaults["specimen"], "force_delay_ticks": defaults["force_delay_ticks"], **part}
     if "pad_s" not in v:
@@ -426,8 +495,19 @@ class SensitivityConfig(StudyConfig):
             value = _dotted_value(self, key)
             if key.split(".")[0] in ("study", "sweep", "perturb", "seed", "select", "comparison", "sensitivity"):
                 raise ValueError(f"sensitivity.params.{key}: cannot sample {key.split('.')[0]!r}")
+            if _dotted_problem(self, key):
+                raise ValueError(f"sensitivity.params.{key}: {_dotted_problem(self, key)}")
             if not isinstance(value, (int, float)) or isinstance(value, bool):
                 raise ValueError(f"sensitivity.params.{key}: expected a numeric parameter, found {value!r}")
+            if not abs(value) <= sys.float_info.max:
+                raise ValueError(f"sensitivity.params.{key}: expected a value within the floats, found {value!r:.30}")
+            lo, hi = self.sensitivity.params[key].bounds(float(value))
+            if not (math.isfinite(lo) and math.isfinite(hi) and math.isfinite(hi - lo) and lo < hi):
+                around = f" (rel {self.sensitivity.params[key].rel:g} of the configured {value:g})" \
+                    if self.sensitivity.params[key].rel is not None else ""
+                raise ValueError(f"sensitivity.params.{key}: the range {lo:g} .. {hi:g}{around} is "
+                                 f"{'empty' if lo == hi else 'beyond the floats'}; expected finite low < high "
+                                 f"(a parameter configured as 0 needs low and high)")
             if key in [k for keys, _ in sweep_groups(self.sweep) for k in keys]:
                 raise ValueError(f"sensitivity.params.{key}: also a sweep axis")
         return self

@@ -14,10 +14,10 @@ every study's. A short key whose first part is both a study's name and a config 
 ``a.b``: ``a.b.seed``), is an error naming those explicit spellings, never a guess.
 """
 
-import difflib
 from dataclasses import dataclass
 
 from ..errors import ConfigError
+from .locations import did_you_mean
 from .raw import DOTTED_KEY
 from .refs import STUDY_PREFIX
 from .yamlio import parse_scalar
@@ -47,11 +47,6 @@ class Override:
     @property
     def where(self):
         return f"{self.flag} {self.item[:80]!r}"
-
-
-def did_you_mean(word, options):
-    close = difflib.get_close_matches(word, [o for o in options if isinstance(o, str)], n=1)
-    return f"; did you mean {close[0]!r}?" if close else ""
 
 
 def _narrow(hits, key):
@@ -150,7 +145,7 @@ def select_entries(names, reads, wanted, source, verb="running"):
     issues = []
     for w in wanted:
         if w not in names:
-            listed = ", ".join(n for n in names if isinstance(n, str))
+            listed = ", ".join(n for n in names if isinstance(n, str)) or "no named study"
             issues.append((f"--study {w[:80]!r}", f"no study named {w!r} in {source} (has: {listed})"
                                                   f"{did_you_mean(w, names)}"))
     if issues:

@@ -23,6 +23,33 @@ class SweepError(ValueError):
         super().__init__(message)
 
 
+MAX_RANGE_VALUES = 100_000
+"""A ``{start, stop, step}`` range has at most this many values."""
+
+
+def _show(v) -> str:
+    text = repr(v)
+    return text if len(text) <= 24 else f"{text[:12]}... ({len(text)} digits)"
+
+
+def _point(start, step, i):
+    """start + i * step, without an overflow on the way for values near the float limit."""
+    v = start + i * step
+    return v if math.isfinite(v) else 2.0 * (start / 2.0 + i * (step / 2.0))
+
+
+def _steps(start, stop, step) -> float:
+    """(stop - start) / step, as a float that does not overflow on the way (1e308-sized ends: their
+    difference is inf, the ratio is not); inf for integers beyond the floats."""
+    try:
+        steps = (stop - start) / step
+        if not math.isfinite(steps):
+            steps = stop / step - start / step
+        return steps
+    except OverflowError:
+        return math.inf
+
+
 def expand_values(key, spec):
     """A list of values, or ``{start, stop, step}`` (stop included when on the grid)."""
     if isinstance(spec, list):
@@ -33,14 +60,20 @@ def expand_values(key, spec):
         start, stop, step = spec["start"], spec["stop"], spec["step"]
         if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (start, stop, step)):
             raise SweepError(key, f"expected numbers for start, stop, step, found {spec}")
-        if step == 0 or (stop - start) / step < 0:
+        if any(isinstance(v, float) and not math.isfinite(v) for v in (start, stop, step)):
+            raise SweepError(key, f"expected finite numbers for start, stop, step, found {spec}")
+        steps = _steps(start, stop, step) if step != 0 else math.nan
+        if step == 0 or steps < 0:
             raise SweepError(key, f"a step of {step} never goes from {start} to {stop}")
-        n = int(math.floor((stop - start) / step + 1e-9)) + 1
-        if n > 100_000:
-            raise SweepError(key, f"the range has {n} values; expected at most 100000")
+        if not steps < MAX_RANGE_VALUES:  # inf and nan too: before the count becomes an integer
+            raise SweepError(key, f"the range from {_show(start)} to {_show(stop)} in steps of {_show(step)} has more than "
+                                  f"{MAX_RANGE_VALUES} values; expected at most {MAX_RANGE_VALUES}")
+        n = int(math.floor(steps + 1e-9)) + 1
+        if n > MAX_RANGE_VALUES:
+            raise SweepError(key, f"the range has {n} values; expected at most {MAX_RANGE_VALUES}")
         ints = all(isinstance(v, int) for v in (start, stop, step))
         # start + i * step, not accumulated: no drift; rounded to 12 digits to drop round-off
-        return [start + i * step if ints else round(start + i * step, 12) for i in range(n)]
+        return [start + i * step if ints else round(_point(start, step, i), 12) for i in range(n)]
     raise SweepError(key, f"expected a list of values or {{start, stop, step}}, found {spec!r}")
 
 

@@ -7,6 +7,16 @@ from ..errors import RthsError
 from .locations import _format_error, _line_of, _where
 
 
+def _params_model(spec, base_dir):
+    """The ``Params`` model of the block ``spec`` names (for an unknown key's "did you mean"), or None."""
+    from ..blocks.user import find_block
+
+    try:
+        return find_block(spec.get("block"), base_dir)[0].Params
+    except Exception:  # noqa: BLE001 - a suggestion only
+        return None
+
+
 def _resolve_blocks(raw, lines, source, base_dir):
     """Replace every ``{block: REF, ...}`` (controllers, ``plant.block`` with ``plant.params``,
     ``sensors``) by the resolved user block, its parameters validated by the block's own schema;
@@ -18,13 +28,15 @@ def _resolve_blocks(raw, lines, source, base_dir):
     def resolve(path, spec, kind, params_path):
         try:
             return resolve_block(spec, kind, base_dir)
-        except RthsError as exc:  # a block that cannot be found, loaded or inlined
+        except (RthsError, OSError) as exc:  # a block that cannot be found, loaded or inlined
             issues.append((f"{_where(source, _line_of(lines, path + ('block',)))}: {'.'.join(map(str, path))}.block",
                            str(exc)))
         except ValidationError as exc:
+            params = _params_model(spec, base_dir)
             for err in exc.errors():
                 loc = params_path + tuple(err["loc"])
-                issues.append((f"{_where(source, _line_of(lines, loc))}: {'.'.join(map(str, loc))}", _format_error(err)))
+                issues.append((f"{_where(source, _line_of(lines, loc))}: {'.'.join(map(str, loc))}",
+                               _format_error(err, params)))
         return None
 
     ctrls = raw.get("controllers")

@@ -118,10 +118,45 @@ def _walk(node, path, lines, dups, issues, source):
                 stack.append((item, path + (i,)))
 
 
+def _top_level_bulk(data: bytes) -> str:
+    """Where the bytes of an oversized file are: the top-level key that holds most of them (its
+    lines), or its first line when it does not begin as a mapping of settings."""
+    key_line = re.compile(rb"^([A-Za-z_][A-Za-z0-9_.-]*)[ \t]*:(?:[ \t]|$)")
+    starts, offset = [], 0
+    for number, line in enumerate(data.split(b"\n"), start=1):
+        m = key_line.match(line)
+        if m:
+            starts.append((offset, number, m.group(1).decode("ascii")))
+        offset += len(line) + 1
+    if not starts:
+        first = next((ln for ln in data.split(b"\n", 50)[:50] if ln.strip() and not ln.lstrip().startswith(b"#")), b"")
+        shown = first[:60].decode("utf-8", "replace")
+        return f"; it does not begin as a YAML mapping of study settings (line 1: {shown!r}); is it a data file?"
+    spans = [(nxt[0] - cur[0], cur, nxt[1] - 1) for cur, nxt in zip(starts, [*starts[1:], (len(data), data.count(b"\n") + 2, "")])]
+    size, (_, line, key), last = max(spans)
+    return f"; `{key}:` (lines {line}-{last}) holds {100 * size / len(data):.0f} % of it"
+
+
 def decode_config(data: bytes, source: str) -> str:
-    """The text of a config file: UTF-8 (a BOM is allowed), at most :data:`MAX_BYTES`."""
+    """The text of a config file: UTF-8 (a BOM is allowed), at most :data:`MAX_BYTES`. An oversized
+    file is refused with its size, where its bulk is, and (read as text) its encoding's problem if it
+    has one: what is wrong with a 10 MB "config" is rarely only its size."""
     if len(data) > MAX_BYTES:
-        raise ConfigError([(source, f"the file has {len(data)} bytes; expected a config of at most {MAX_BYTES}")])
+        size = (f"the file has {len(data)} bytes ({len(data) / 2**20:.1f} MiB); expected a config of at most "
+                f"{MAX_BYTES} bytes ({MAX_BYTES // 2**20} MiB; a study is a few kB)")
+        try:
+            text = _decode(data, source)
+        except ConfigError as exc:  # not UTF-8 text: that, and the size
+            raise ConfigError([(source, size), *exc.issues]) from None
+        issues = [(source, size + _top_level_bulk(data))]
+        if "\x00" in text:
+            line = text[: text.index("\x00")].count("\n") + 1
+            issues.append((f"{source}:{line}", "a NUL character; expected YAML text (a binary file?)"))
+        raise ConfigError(issues)
+    return _decode(data, source)
+
+
+def _decode(data: bytes, source: str) -> str:
     for bom, name in ((b"\xff\xfe\x00\x00", "UTF-32"), (b"\x00\x00\xfe\xff", "UTF-32"), (b"\xff\xfe", "UTF-16"),
                       (b"\xfe\xff", "UTF-16")):
         if data.startswith(bom):

@@ -21,6 +21,8 @@ class NoiseState(NamedTuple):
 class WhiteNoiseBlock(SensorBlock):
     """Gaussian white noise of the given RMS on d^m and on the force (``plant.sensor_noise``)."""
 
+    role = "measurement"  # part of the reading the lab records
+
     name = "white_noise"
     Params = SensorNoise
     State = NoiseState
@@ -40,6 +42,8 @@ class BandLimitedNoiseBlock(SensorBlock):
     (Simulink's band-limited white noise at the loop rate), from ``numpy.random.default_rng(seed)``:
     the displacement's N samples, then the force's (``streams: independent``), or one sequence of N
     scaled to each (``streams: shared``, the benchmark's model: both noise blocks share a seed)."""
+
+    role = "measurement"  # part of the reading the lab records
 
     name = "band_limited_noise"
     Params = BandLimitedNoise
@@ -71,6 +75,8 @@ class ConverterState(NamedTuple):
 class ConverterBlock(SensorBlock):
     """``{type: converter}``: the benchmark's A/D (desired and measured displacement) and D/A
     (command): saturation, then quantisation, each signal switchable."""
+
+    role = "measurement"  # part of the reading the lab records
 
     name = "converter"
     Params = Converter

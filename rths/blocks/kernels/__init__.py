@@ -7,8 +7,10 @@ numba keys a cached function on its own source file only: after an edit of ``pla
 cached function of another file that calls it would still hold the old plant. So the cache
 lives in a folder named after a hash of every source file of :mod:`rths.blocks` (the kernels,
 the built-in blocks, the status codes): any edit starts a fresh cache, and every process with
-the same sources (the workers of a sweep included) shares one. The folder is
-``$RTHS_NUMBA_CACHE_DIR``, else ``$NUMBA_CACHE_DIR``, else this package's ``__pycache__``.
+the same sources (the workers of a sweep included) shares one. The folder is in
+``$RTHS_NUMBA_CACHE_DIR``, else ``$NUMBA_CACHE_DIR``, else the user's cache folder
+(:func:`user_cache_dir`: ``~/.cache/rths`` on Linux), never in the installed package (which a
+system install cannot write, and every user would share).
 
 Importing this package does not import numba; importing a kernel module does, except in a
 process that runs the kernels as plain Python (``RTHS_JIT=0``, :func:`interpreted`): there the
@@ -19,6 +21,7 @@ the same (the arithmetic is IEEE double either way, tested bit for bit in tests/
 
 import hashlib
 import os
+import sys
 from pathlib import Path
 
 LANE_BLOCK = 8
@@ -30,8 +33,49 @@ _BLOCKS = _HERE.parent
 _SOURCES = sorted(p for p in _BLOCKS.rglob("*.py") if "__pycache__" not in p.parts)
 SOURCE_DIGEST = hashlib.sha256(b"".join(p.relative_to(_BLOCKS).as_posix().encode() + p.read_bytes()
                                         for p in _SOURCES)).hexdigest()[:16]
-_base = os.environ.get("RTHS_NUMBA_CACHE_DIR") or os.environ.get("NUMBA_CACHE_DIR") or str(_HERE / "__pycache__")
-CACHE_DIR = os.path.join(_base, f"rths-{SOURCE_DIGEST}")
+
+
+def user_cache_dir(app: str = "rths", platform: str | None = None, environ=None, home: str | None = None) -> str:
+    """The user's cache folder for ``app``, by the platform's rules (those of platformdirs'
+    ``user_cache_dir(app, appauthor=False)``): Linux and other Unix ``$XDG_CACHE_HOME/app``
+    (when it is an absolute path; else ``~/.cache/app``), macOS ``~/Library/Caches/app``,
+    Windows ``%LOCALAPPDATA%\\app\\Cache`` (else ``~\\AppData\\Local\\app\\Cache``). Without a
+    home folder: ``rths-cache-<uid>`` in the temporary folder."""
+    import ntpath
+    import posixpath
+
+    platform = sys.platform if platform is None else platform
+    environ = os.environ if environ is None else environ
+    paths = ntpath if platform == "win32" else posixpath
+    home = os.path.expanduser("~") if home is None else home
+    if not paths.isabs(home):  # no HOME and no password entry: "~" comes back as it was
+        import tempfile
+
+        uid = getattr(os, "getuid", lambda: None)()
+        return os.path.join(tempfile.gettempdir(), f"{app}-cache" + (f"-{uid}" if uid is not None else ""))
+    if platform == "win32":
+        local = environ.get("LOCALAPPDATA", "").strip()
+        if not ntpath.isabs(local):
+            local = ntpath.join(home, "AppData", "Local")
+        return ntpath.join(local, app, "Cache")
+    if platform == "darwin":
+        return posixpath.join(home, "Library", "Caches", app)
+    xdg = environ.get("XDG_CACHE_HOME", "").strip()
+    if not posixpath.isabs(xdg):  # unset, empty or relative: the XDG spec says ignore it
+        xdg = posixpath.join(home, ".cache")
+    return posixpath.join(xdg, app)
+
+
+def _cache_base() -> tuple[str, str]:
+    """(the folder that holds the cache folders, what chose it)."""
+    for name in ("RTHS_NUMBA_CACHE_DIR", "NUMBA_CACHE_DIR"):
+        if os.environ.get(name):
+            return os.environ[name], f"${name}"
+    return user_cache_dir(), "the user's cache folder"
+
+
+CACHE_BASE, CACHE_BASE_SOURCE = _cache_base()
+CACHE_DIR = os.path.join(CACHE_BASE, f"rths-{SOURCE_DIGEST}")
 
 
 def write_generated(name: str, src: str) -> Path:
