@@ -83,20 +83,6 @@ def test_cache_is_in_the_user_cache_folder_unless_rths_numba_cache_dir_says(tmp_
     assert not home.exists()  # `rths cache` and the import create nothing
 
 
-def test_user_cache_dir_follows_each_platform():
-    from rths.blocks.kernels import user_cache_dir
-
-    assert user_cache_dir("rths", "linux", {}, "/home/me") == "/home/me/.cache/rths"
-    assert user_cache_dir("rths", "linux", {"XDG_CACHE_HOME": "/var/cache/me"}, "/home/me") == "/var/cache/me/rths"
-    assert user_cache_dir("rths", "linux", {"XDG_CACHE_HOME": "rel/cache"}, "/home/me") == "/home/me/.cache/rths"
-    assert user_cache_dir("rths", "freebsd14", {}, "/home/me") == "/home/me/.cache/rths"
-    assert user_cache_dir("rths", "darwin", {"XDG_CACHE_HOME": "/x"}, "/Users/me") == "/Users/me/Library/Caches/rths"
-    assert user_cache_dir("rths", "win32", {"LOCALAPPDATA": r"C:\Users\me\AppData\Local"}, r"C:\Users\me") \
-        == r"C:\Users\me\AppData\Local\rths\Cache"
-    assert user_cache_dir("rths", "win32", {}, r"C:\Users\me") == r"C:\Users\me\AppData\Local\rths\Cache"
-    assert "rths-cache" in user_cache_dir("rths", "linux", {}, "~")  # no home folder: the temporary folder
-
-
 def test_the_suite_keeps_its_own_cache():
     """tests/conftest.py sets RTHS_NUMBA_CACHE_DIR (.pytest_cache/rths-numba/) when neither cache
     variable is set, so the suite never fills the user's cache folder unless told to."""

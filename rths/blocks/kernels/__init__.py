@@ -9,7 +9,7 @@ lives in a folder named after a hash of every source file of :mod:`rths.blocks` 
 the built-in blocks, the status codes): any edit starts a fresh cache, and every process with
 the same sources (the workers of a sweep included) shares one. The folder is in
 ``$RTHS_NUMBA_CACHE_DIR``, else ``$NUMBA_CACHE_DIR``, else the user's cache folder
-(:func:`user_cache_dir`: ``~/.cache/rths`` on Linux), never in the installed package (which a
+(:func:`user_cache_dir`, platformdirs: ``~/.cache/rths`` on Linux), never in the installed package (which a
 system install cannot write, and every user would share).
 
 Importing this package does not import numba; importing a kernel module does, except in a
@@ -35,35 +35,20 @@ SOURCE_DIGEST = hashlib.sha256(b"".join(p.relative_to(_BLOCKS).as_posix().encode
                                         for p in _SOURCES)).hexdigest()[:16]
 
 
-def user_cache_dir(app: str = "rths", platform: str | None = None, environ=None, home: str | None = None) -> str:
-    """The user's cache folder for ``app``, by the platform's rules (those of platformdirs'
-    ``user_cache_dir(app, appauthor=False)``): Linux and other Unix ``$XDG_CACHE_HOME/app``
-    (when it is an absolute path; else ``~/.cache/app``), macOS ``~/Library/Caches/app``,
-    Windows ``%LOCALAPPDATA%\\app\\Cache`` (else ``~\\AppData\\Local\\app\\Cache``). Without a
-    home folder: ``rths-cache-<uid>`` in the temporary folder."""
-    import ntpath
-    import posixpath
+def user_cache_dir(app: str = "rths") -> str:
+    """The user's cache folder for ``app`` by the platform's rules (platformdirs: Linux
+    ``$XDG_CACHE_HOME/app`` else ``~/.cache/app``, macOS ``~/Library/Caches/app``, Windows
+    ``%LOCALAPPDATA%\\app\\Cache``). Without a home folder (platformdirs then answers a relative
+    path): ``rths-cache-<uid>`` in the temporary folder."""
+    import platformdirs
 
-    platform = sys.platform if platform is None else platform
-    environ = os.environ if environ is None else environ
-    paths = ntpath if platform == "win32" else posixpath
-    home = os.path.expanduser("~") if home is None else home
-    if not paths.isabs(home):  # no HOME and no password entry: "~" comes back as it was
+    folder = platformdirs.user_cache_dir(app, appauthor=False)
+    if not os.path.isabs(os.path.expanduser(folder)):
         import tempfile
 
         uid = getattr(os, "getuid", lambda: None)()
         return os.path.join(tempfile.gettempdir(), f"{app}-cache" + (f"-{uid}" if uid is not None else ""))
-    if platform == "win32":
-        local = environ.get("LOCALAPPDATA", "").strip()
-        if not ntpath.isabs(local):
-            local = ntpath.join(home, "AppData", "Local")
-        return ntpath.join(local, app, "Cache")
-    if platform == "darwin":
-        return posixpath.join(home, "Library", "Caches", app)
-    xdg = environ.get("XDG_CACHE_HOME", "").strip()
-    if not posixpath.isabs(xdg):  # unset, empty or relative: the XDG spec says ignore it
-        xdg = posixpath.join(home, ".cache")
-    return posixpath.join(xdg, app)
+    return folder
 
 
 def _cache_base() -> tuple[str, str]:
