@@ -2,17 +2,19 @@
 
 import sys
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.markup import escape
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from . import __version__
-from .commands.loading import check_out as _check_out, load as _load
-from .commands.output import DataOutput, check_format, console as wide_console
+from .commands.loading import check_out as _check_out
+from .commands.loading import load as _load
+from .commands.output import DataOutput, check_format
+from .commands.output import console as wide_console
 from .errors import RthsError
 from .results.layout import SELECTION_FILE
 
@@ -23,12 +25,12 @@ app = typer.Typer(add_completion=False, no_args_is_help=True,
 
 ConfigArg = Annotated[Path, typer.Argument(help="study config (YAML), or example:NAME (rths examples)",
                                            show_default=False)]
-SetOpt = Annotated[Optional[list[str]], typer.Option(
+SetOpt = Annotated[list[str] | None, typer.Option(
     "--set", help="override a config value: dotted.key=value (repeatable); in a file with studies:, "
                   "NAME.dotted.key=value sets study NAME's only")]
-StudyOpt = Annotated[Optional[list[str]], typer.Option(
+StudyOpt = Annotated[list[str] | None, typer.Option(
     "--study", help="only this study of the file, and the studies it reads from (repeatable)")]
-OnlyOpt = Annotated[Optional[list[str]], typer.Option(
+OnlyOpt = Annotated[list[str] | None, typer.Option(
     "--only", help="keep only these entries of a mapping: KEY=NAME[,NAME...], e.g. controllers=im,proposed "
                    "or NAME.vrths.records=el_centro (repeatable)")]
 
@@ -82,8 +84,8 @@ def run(
     only_: OnlyOpt = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar or summary")] = False,
     executor: Annotated[str, typer.Option("--executor", help="auto | serial | processes | dask")] = "auto",
-    scheduler: Annotated[Optional[str], typer.Option("--scheduler", help="Dask scheduler address")] = None,
-    local_workers: Annotated[Optional[int], typer.Option(
+    scheduler: Annotated[str | None, typer.Option("--scheduler", help="Dask scheduler address")] = None,
+    local_workers: Annotated[int | None, typer.Option(
         "--local-workers", min=1, help="start a Dask LocalCluster of N workers on 127.0.0.1")] = None,
     fresh: Annotated[bool, typer.Option("--fresh", help="recompute every run, whatever is stored")] = False,
     capacity_ok: Annotated[bool, typer.Option(
@@ -311,7 +313,7 @@ def identify(
     config: ConfigArg,
     out: Annotated[Path, typer.Option("--out", help="results root; the study writes DIR/<study>/")] = Path("results"),
     set_: SetOpt = None,
-    study_: Annotated[Optional[str], typer.Option(
+    study_: Annotated[str | None, typer.Option(
         "--study", help="the identification study of a multi-study file")] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no summary")] = False,
 ):
@@ -451,7 +453,7 @@ def main():
     if code is not None and not isinstance(code, int):
         print(code, file=sys.stderr)
         code = 1
-    atexit._run_exitfuncs()  # noqa: SLF001 - what a normal exit runs, then no module teardown
+    atexit._run_exitfuncs()  # what a normal exit runs, then no module teardown
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(code or 0)

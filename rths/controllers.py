@@ -12,14 +12,13 @@
   (Silva et al. 2020).
 """
 
-from typing import Annotated, Literal, NamedTuple, Optional, Union
+from typing import Annotated, Literal, NamedTuple
 
 import numpy as np
 from pydantic import BaseModel, Field, field_validator, model_validator
 
 from .blocks.user import UserBlockSpec
 from .model_base import STRICT_MODEL
-
 from .nominal import NominalSpec, Table4Nominal, im_weights, inverse_coefficients, zoh_state_space
 
 
@@ -40,10 +39,10 @@ class ImController(_Frozen):
 class AemAcController(ImController):
     type: Literal["aem_ac"]
     q: int = Field(4, ge=2, le=5, description="additive-error FIR parameter count")
-    x0: Optional[Union[list[float], Literal["paper_eq24"]]] = Field(
+    x0: list[float] | Literal["paper_eq24"] | None = Field(
         None, description="initial estimate (length q); default zeros; paper_eq24 is eq. 24's vector (q = 4)"
     )
-    P0: Union[float, list[float]] = Field(1.0, description="initial covariance: scalar * I, or its diagonal")
+    P0: float | list[float] = Field(1.0, description="initial covariance: scalar * I, or its diagonal")
     R: float = Field(1e-4, gt=0, description="measurement-noise variance [m^2]")
     regressor: Literal["ahead", "causal"] = "ahead"
     # eq. 23: B_f = Q_f B_0, the parameter study of Sec. 3.4.1
@@ -96,7 +95,7 @@ class KfAdcController(_Frozen):
     q: int = Field(4, ge=2, le=8, description="number of taps")
     spacing: int = Field(1, ge=1, description="tap spacing L [ticks]")
     theta0: list[float] = Field(description="initial taps (length q); {from: PATH} takes kfadc_theta0")
-    P0: Union[Literal["theta0_squared"], float, list[float]] = Field(
+    P0: Literal["theta0_squared"] | float | list[float] = Field(
         "theta0_squared", description="initial covariance: diag(theta0^2) (the paper's), scalar * I, or a diagonal"
     )
     R: float = Field(1e-4, gt=0, description="measurement-noise variance [m^2]")
@@ -141,7 +140,7 @@ class AtsController(_Frozen):
                                                            "|d^m|) exceeds this [m] (0.01 in)")
     a0: float = Field(1.0, description="initial a0 [-]")
     a1: float = Field(0.020, description="initial a1 [s] (about the expected delay)")
-    a2: Optional[float] = Field(None, description="initial a2 [s^2]; default a1^2 / 2")
+    a2: float | None = Field(None, description="initial a2 [s^2]; default a1^2 / 2")
     a0_range: tuple[float, float] = Field((0.7, 1.3), description="bounds of a0")
     a1_range: tuple[float, float] = Field((0.0, 0.08), description="bounds of a1 [s]")
     a2_range: tuple[float, float] = Field((0.0, 0.0032), description="bounds of a2 [s^2]")
@@ -173,8 +172,8 @@ class LeadPiConverters(_Frozen):
     (rounded to the nearest multiple of ``quantum``, halves away from zero, then saturated at
     +/- ``saturation``) and the A/D of the tracking error (saturated, then rounded)."""
 
-    saturation: Optional[float] = Field(3.8, gt=0, description="saturation +/- [m]; null: none")
-    quantum: Optional[float] = Field(2.0 ** -18, gt=0, description="quantisation step [m]; null: none")
+    saturation: float | None = Field(3.8, gt=0, description="saturation +/- [m]; null: none")
+    quantum: float | None = Field(2.0 ** -18, gt=0, description="quantisation step [m]; null: none")
 
 
 def _first_order(v):
@@ -199,7 +198,7 @@ class LeadPiController(_Frozen):
         [1.0, 8570.40], description="denominator of the lead G_T(s), [d1, d0]: d1 != 0, pole -d0/d1 < 0")
     kp: float = Field(2.0, description="proportional gain K_p [-]")
     ki: float = Field(95.0, description="integral gain K_i [1/s]")
-    converters: Optional[LeadPiConverters] = Field(
+    converters: LeadPiConverters | None = Field(
         LeadPiConverters(), description="the D/A of the lead's output and the A/D of the error (the "
                                         "benchmark's: +/- 3.8, 2^-18); null: none")
 
@@ -222,8 +221,7 @@ class LeadPiController(_Frozen):
 
 
 ControllerSpec = Annotated[
-    Union[NoneController, ImController, AemAcController, ProposedController, PeController, KfAdcController,
-          AtsController, LeadPiController, UserBlockSpec],
+    NoneController | ImController | AemAcController | ProposedController | PeController | KfAdcController | AtsController | LeadPiController | UserBlockSpec,
     Field(discriminator="type"),
 ]
 

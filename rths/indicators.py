@@ -15,13 +15,12 @@ and 3, J8, J9 their peak error. ``indicators.floor1`` takes floor 1 from the oth
 """
 
 from functools import lru_cache
-from typing import Literal, Optional
+from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, Field, model_validator
 
 from .model_base import STRICT_MODEL
-
 
 PROFILES = ("seed", "silva2020")
 
@@ -31,7 +30,7 @@ class Window(BaseModel):
 
     model_config = STRICT_MODEL
     start_s: float = Field(0.0, ge=0)
-    end_s: Optional[float] = Field(None, gt=0)
+    end_s: float | None = Field(None, gt=0)
 
     @model_validator(mode="after")
     def _ordered(self):
@@ -48,7 +47,7 @@ class IndicatorSettings(BaseModel):
     profile: Literal["seed", "silva2020"] = "seed"
     window: Window = Window()
     max_lag_ms: float = Field(50.0, gt=0, description="J1 lag search range [ms]")
-    floor1: Optional[Literal["measured", "substructure"]] = Field(
+    floor1: Literal["measured", "substructure"] | None = Field(
         None, description="floor 1 of the global criteria (vRTHS): measured, the measured displacement x_m "
                           "against the reference's floor 1 (the RTHS benchmark's evaluation), or substructure, "
                           "the numerical substructure's floor 1; default: the profile's (silva2020 measured, "

@@ -86,8 +86,8 @@ def config_schema() -> dict:
     """The JSON Schema (draft-07) of an rths config file, as a dict."""
     from pydantic.json_schema import models_json_schema
 
-    from .study.schema import IdentifyConfig, SensitivityConfig, StudyConfig, TuneConfig
     from .controllers import CONTROLLER_TYPES
+    from .study.schema import IdentifyConfig, SensitivityConfig, StudyConfig, TuneConfig
 
     _, generated = models_json_schema([(StudyConfig, "validation"), (IdentifyConfig, "validation"),
                                        (TuneConfig, "validation"), (SensitivityConfig, "validation")])

@@ -7,13 +7,12 @@ causal backward differences of spacing ``L`` ticks.
 
 from functools import lru_cache
 from math import comb
-from typing import Annotated, Literal, Union
+from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import BaseModel, Discriminator, Field, Tag, field_validator, model_validator
 
 from .model_base import STRICT_MODEL
-
 
 # Paper Table 4, "Nominal model" column: (numerator, denominator), highest power first.
 PAPER_TABLE4 = {
@@ -75,7 +74,7 @@ def _nominal_kind(value):
 
 
 NominalSpec = Annotated[
-    Union[Annotated[Table4Nominal, Tag("table4")], Annotated[ExplicitNominal, Tag("explicit")]],
+    Annotated[Table4Nominal, Tag("table4")] | Annotated[ExplicitNominal, Tag("explicit")],
     Discriminator(
         _nominal_kind,
         custom_error_type="nominal_form",

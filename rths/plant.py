@@ -3,14 +3,13 @@
 Values are SI; Table 1's per-kPa quantities are converted as model-spec section 0 explains.
 """
 
-from typing import Literal, NamedTuple, Optional
+from typing import Literal, NamedTuple
 
 from pydantic import BaseModel, Field, StrictBool, model_validator
 
 from .blocks.user import UserBlockSpec
 from .model_base import STRICT_MODEL
 from .silva2020 import Silva2020Params
-
 
 
 class _Frozen(BaseModel):
@@ -72,7 +71,7 @@ class SensorNoise(_Frozen):
 
     displacement_rms_m: float = Field(0.0, ge=0, description="RMS of the noise on d^m [m]")
     force_rms_n: float = Field(0.0, ge=0, description="RMS of the noise on the measured force [N]")
-    seed: Optional[int] = Field(None, ge=0, le=2**63 - 1,
+    seed: int | None = Field(None, ge=0, le=2**63 - 1,
                                 description="seed of the noise; default: from the study seed and the run's sample")
 
     @property
@@ -95,10 +94,10 @@ class ActuatorCapacity(_Frozen):
     checks its force limit by default (its evaluation refuses a run whose actuator force reaches
     8900 N: ``silva2020.force_limit_n``); the stroke and velocity limits are a rig's, off by default."""
 
-    force_n: Optional[float] = Field(None, gt=0, description="|actuator force| reaching this ends the run [N]; "
+    force_n: float | None = Field(None, gt=0, description="|actuator force| reaching this ends the run [N]; "
                                                              "model silva2020: default its force_limit_n")
-    stroke_m: Optional[float] = Field(None, gt=0, description="|piston position| reaching this ends the run [m]")
-    velocity_m_s: Optional[float] = Field(None, gt=0, description="|piston velocity| reaching this ends the run [m/s]")
+    stroke_m: float | None = Field(None, gt=0, description="|piston position| reaching this ends the run [m]")
+    velocity_m_s: float | None = Field(None, gt=0, description="|piston velocity| reaching this ends the run [m/s]")
 
     @property
     def limits(self):
@@ -121,16 +120,16 @@ class PlantParams(_Frozen):
     actuator: ActuatorParams = ActuatorParams()
     damper: DamperParams = DamperParams()
     stroke_limit: float = Field(0.125, gt=0, description="|d^m| beyond this is a divergence [m]")
-    error_limit: Optional[float] = Field(
+    error_limit: float | None = Field(
         None, gt=0, description="|d - d^m| beyond this ends the run as diverged [m]; none: no bound")
     capacity: ActuatorCapacity = Field(
         ActuatorCapacity(), description="the actuator's force, stroke and velocity limits: reaching one ends the run "
                                         "with its own status (null: off; model silva2020: force_n its force limit)")
     sensor_noise: SensorNoise = SensorNoise()
-    block: Optional[UserBlockSpec] = Field(
+    block: UserBlockSpec | None = Field(
         None, description="a user's plant block instead of the built-in model: `block: FILE.py:CLASS` with its "
                           "parameters in `params:` (docs/extending.md)")
-    silva2020: Optional[Silva2020Params] = Field(
+    silva2020: Silva2020Params | None = Field(
         None, description="model silva2020: the benchmark's transfer system (defaults: its nominal values)")
 
     @model_validator(mode="before")

@@ -13,7 +13,7 @@ The blocks are :mod:`rths.blocks.builtin.sensors`; they act in the list's order,
 """
 
 import math
-from typing import Annotated, Literal, Optional, Union
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, Field, StrictBool
 
@@ -33,7 +33,7 @@ class BandLimitedNoise(BaseModel):
     type: Literal["band_limited_noise"]
     displacement_power: float = Field(6.25e-14, ge=0, description="noise power on d^m [m^2 s]")
     force_power: float = Field(1.16e-3, ge=0, description="noise power on the measured force [N^2 s]")
-    seed: Optional[int] = Field(None, ge=0, le=2**63 - 1,
+    seed: int | None = Field(None, ge=0, le=2**63 - 1,
                                 description="seed of the noise; default: from the study seed and the run's sample")
     streams: Literal["independent", "shared"] = Field(
         "independent", description="independent: the LVDT's and the load cell's noise are two independent sequences "
@@ -57,8 +57,8 @@ class Converter(BaseModel):
 
     model_config = STRICT_MODEL
     type: Literal["converter"]
-    saturation: Optional[float] = Field(3.8, gt=0, description="saturation +/- [m]; null: none")
-    quantum: Optional[float] = Field(2.0 ** -18, gt=0, description="quantisation step [m]; null: none")
+    saturation: float | None = Field(3.8, gt=0, description="saturation +/- [m]; null: none")
+    quantum: float | None = Field(2.0 ** -18, gt=0, description="quantisation step [m]; null: none")
     desired: StrictBool = Field(True, description="convert the desired displacement (A/D)")
     measured: StrictBool = Field(True, description="convert the measured displacement (A/D)")
     command: StrictBool = Field(True, description="convert the command (D/A)")
@@ -67,4 +67,4 @@ class Converter(BaseModel):
 
 BUILTIN_SENSORS = ("band_limited_noise", "converter")
 
-SensorSpec = Annotated[Union[BandLimitedNoise, Converter, UserBlockSpec], Field(discriminator="type")]
+SensorSpec = Annotated[BandLimitedNoise | Converter | UserBlockSpec, Field(discriminator="type")]

@@ -6,15 +6,14 @@ A signal of duration T has ``round(T f_s)`` samples at ``t_k = k / f_s``.
 import csv
 import math
 from pathlib import Path
-from typing import Annotated, Literal, Optional, Union
+from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import BaseModel, Field, model_validator
 
-from .model_base import STRICT_MODEL
-
 from .errors import InputFileError
 from .ground_motions import RecordSpec
+from .model_base import STRICT_MODEL
 from .structures import StructureSpec
 
 
@@ -69,7 +68,7 @@ class CsvSignal(_Frozen):
     type: Literal["csv"]
     path: str
     scale: float = Field(1.0, description="multiplies the displacement (e.g. 1e-3 for mm files)")
-    duration_s: Optional[float] = Field(None, gt=0)
+    duration_s: float | None = Field(None, gt=0)
 
     def generate(self, fs: float, base_dir: Path = Path("."), plant=None) -> np.ndarray:
         t, x = read_displacement_csv(resolve(self.path, base_dir))
@@ -91,7 +90,7 @@ class ReferenceResponseSignal(_Frozen):
     integrator: Literal["cdm", "zoh"] = "cdm"
     floor: int = Field(1, ge=1, description="which floor's displacement (1 = the damper's)")
     pad_s: float = Field(0.0, ge=0, description="seconds of zero ground motion appended")
-    duration_s: Optional[float] = Field(None, gt=0)
+    duration_s: float | None = Field(None, gt=0)
 
     @model_validator(mode="after")
     def _floor_exists(self):
@@ -115,7 +114,7 @@ class ReferenceResponseSignal(_Frozen):
         return np.ascontiguousarray(ref.floors[:, self.floor - 1])
 
 
-SignalSpec = Annotated[Union[SineSignal, ChirpSignal, CsvSignal, ReferenceResponseSignal], Field(discriminator="type")]
+SignalSpec = Annotated[SineSignal | ChirpSignal | CsvSignal | ReferenceResponseSignal, Field(discriminator="type")]
 
 
 def resolve(path: str, base_dir: Path) -> Path:

@@ -21,7 +21,7 @@ Config side only (pydantic, numpy); the plant block is :mod:`rths.blocks.builtin
 """
 
 import math
-from typing import Literal, Optional
+from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, Field, model_validator
@@ -46,7 +46,7 @@ class Silva2020Params(BaseModel):
     k_e: float = Field(1.19e6, gt=0, description="specimen stiffness [N/m] (perturbed: N(1.19e6, 5e4))")
     zeta_e: float = Field(0.0097, ge=0, description="specimen damping ratio [-]; c_e = 2 zeta_e sqrt(k_e m_e)")
     force_limit_n: float = Field(8900.0, gt=0, description="the actuator force saturates at +/- this [N]")
-    substeps: Optional[int] = Field(None, ge=1, le=4096,
+    substeps: int | None = Field(None, ge=1, le=4096,
                                     description="RK4 sub-steps per tick (default: the study's substeps)")
 
     @property

@@ -5,17 +5,16 @@ controller and sensor settings to blocks and wraps the loop's histories as a res
 """
 
 from dataclasses import dataclass, field
-from typing import Optional
 
 import numpy as np
 
 from .blocks.builtin import BUILTIN
 from .blocks.compose import Composition
 from .blocks.protocol import Context
-from .blocks.run import STATUS_REASONS, STATUS_WORDS, run_composition  # noqa: F401 (re-exported)
+from .blocks.run import STATUS_REASONS, STATUS_WORDS, run_composition
+from .blocks.status import STATUS_OK
 from .blocks.user import block_of
 from .controllers import ControllerSpec, NoneController
-from .blocks.status import STATUS_OK
 from .plant import PlantParams
 
 
@@ -89,7 +88,7 @@ class TrackingResult:
     histories: dict = field(default_factory=dict)
     capacity_limit: float = float("nan")  # the capacity limit reached (a capacity status), in its SI unit
     capacity_value: float = float("nan")  # the actuator's force, position or velocity that reached it
-    x_true: Optional[np.ndarray] = None  # the true piston position where a sensor measures (else it is dm)
+    x_true: np.ndarray | None = None  # the true piston position where a sensor measures (else it is dm)
     n_ticks: int = field(init=False)
 
     def __post_init__(self):

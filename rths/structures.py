@@ -10,14 +10,13 @@ takes the matrices as given. A study describes a structure with :class:`Structur
 import dataclasses
 import functools
 import math
-from typing import Literal, NamedTuple, Optional
+from typing import Literal, NamedTuple
 
 import numpy as np
 from pydantic import BaseModel, Field, field_validator, model_validator
 
-from .model_base import STRICT_MODEL
-
 from .errors import ConfigError
+from .model_base import STRICT_MODEL
 
 PRESETS = ("paper_3story", "paper_4story")
 
@@ -40,7 +39,7 @@ class ShearFrame:
     C: np.ndarray
     K: np.ndarray
     name: str = "frame"
-    rayleigh: Optional[tuple] = None
+    rayleigh: tuple | None = None
 
     def __post_init__(self):
         for key in ("M", "C", "K"):
@@ -258,8 +257,8 @@ BENCHMARK_CASES_FILE = ("data", "benchmark", "building_cases.json")
 
 @functools.lru_cache(maxsize=1)
 def _benchmark_cases() -> dict:
-    from importlib import resources
     import json
+    from importlib import resources
 
     node = resources.files("rths")
     for part in BENCHMARK_CASES_FILE:
@@ -297,20 +296,20 @@ class StructureSpec(BaseModel):
 
     model_config = STRICT_MODEL
 
-    preset: Optional[Literal["paper_3story", "paper_4story"]] = None
-    masses: Optional[list[float]] = Field(None, description="floor masses, floor 1 first [kg]")
-    stiffnesses: Optional[list[float]] = Field(None, description="story stiffnesses, story 1 first [N/m]")
-    damping_ratios: Optional[list[float]] = Field(None, min_length=2, max_length=2,
+    preset: Literal["paper_3story", "paper_4story"] | None = None
+    masses: list[float] | None = Field(None, description="floor masses, floor 1 first [kg]")
+    stiffnesses: list[float] | None = Field(None, description="story stiffnesses, story 1 first [N/m]")
+    damping_ratios: list[float] | None = Field(None, min_length=2, max_length=2,
                                                   description="Rayleigh ratios [-] (default 0.02, 0.02)")
-    damping_modes: Optional[list[int]] = Field(None, min_length=2, max_length=2,
+    damping_modes: list[int] | None = Field(None, min_length=2, max_length=2,
                                                description="fitted modes, from 1 (default 1, 2)")
-    M: Optional[list[list[float]]] = Field(None, description="mass matrix [kg]")
-    C: Optional[list[list[float]]] = Field(None, description="damping matrix [N s/m]")
-    K: Optional[list[list[float]]] = Field(None, description="stiffness matrix [N/m]")
-    benchmark_case: Optional[Literal[1, 2, 3, 4]] = Field(
+    M: list[list[float]] | None = Field(None, description="mass matrix [kg]")
+    C: list[list[float]] | None = Field(None, description="damping matrix [N s/m]")
+    K: list[list[float]] | None = Field(None, description="stiffness matrix [N/m]")
+    benchmark_case: Literal[1, 2, 3, 4] | None = Field(
         None, description="building case 1-4 of the RTHS benchmark (Silva et al. 2020): M, K, C of the 3-story "
                           "frame condensed to 3 DOF (bundled data)")
-    name: Optional[str] = Field(None, description="label (default: the preset's name)")
+    name: str | None = Field(None, description="label (default: the preset's name)")
 
     @field_validator("masses", "stiffnesses")
     @classmethod

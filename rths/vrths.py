@@ -10,18 +10,24 @@ NS and reference use the same integrator, step and ground-motion discretisation:
 """
 
 from dataclasses import dataclass, field
-from typing import Optional
 
 import numpy as np
 
-
-from .controllers import ControllerSpec, NoneController
-from .ground_motions import ANALYTIC_RECORD_SPECS, load_record, on_grid, resample, scale_by, scale_to_pga
 from .blocks.kernels import frame as KF
 from .blocks.status import STATUS_OK
+from .controllers import ControllerSpec, NoneController
+from .ground_motions import ANALYTIC_RECORD_SPECS, load_record, on_grid, resample, scale_by, scale_to_pga
 from .plant import PlantParams, plant_consts
-from .simulate import (STATUS_REASONS, STATUS_WORDS, TrackingResult, block_histories, capacity_limits, compose,
-                       error_limit, result_fields)
+from .simulate import (
+    STATUS_REASONS,
+    STATUS_WORDS,
+    TrackingResult,
+    block_histories,
+    capacity_limits,
+    compose,
+    error_limit,
+    result_fields,
+)
 from .structures import ShearFrame, state_space
 
 INTEGRATORS = ("cdm", "zoh")
@@ -127,7 +133,7 @@ def simulate_partition_reference(frame: ShearFrame, ag, fs: float, integrator: s
 
 def prepare_vrths(frame: ShearFrame, ag, fs: float, controller: ControllerSpec = NoneController(type="none"),
                   plant: PlantParams = PlantParams(), substeps: int = 2, integrator: str = "cdm",
-                  bound: float = 1.0, reference: Optional[ReferenceResult] = None, sensors=(), partition=None):
+                  bound: float = 1.0, reference: ReferenceResult | None = None, sensors=(), partition=None):
     """:func:`simulate_vrths`, up to the loop (a :class:`rths.simulate.PreparedRun`).
 
     The NS floor-1 displacement is the desired displacement of the tracking loop, and the NS
@@ -143,7 +149,7 @@ def prepare_vrths(frame: ShearFrame, ag, fs: float, controller: ControllerSpec =
     if ag.ndim != 1 or len(ag) < 2 or not np.all(np.isfinite(ag)):
         raise ValueError("ag: expected a 1-D finite array of at least 2 samples")
     N = len(ag)
-    from .blocks.builtin.substructures import FrameParams, Silva2020PartitionBlock, ShearFrameBlock
+    from .blocks.builtin.substructures import FrameParams, ShearFrameBlock, Silva2020PartitionBlock
     from .blocks.protocol import Context
     from .simulate import PreparedRun
 
@@ -185,7 +191,7 @@ def prepare_vrths(frame: ShearFrame, ag, fs: float, controller: ControllerSpec =
 
 def simulate_vrths(frame: ShearFrame, ag, fs: float, controller: ControllerSpec = NoneController(type="none"),
                    plant: PlantParams = PlantParams(), substeps: int = 2, integrator: str = "cdm",
-                   bound: float = 1.0, reference: Optional[ReferenceResult] = None, sensors=(),
+                   bound: float = 1.0, reference: ReferenceResult | None = None, sensors=(),
                    partition=None) -> VrthsResult:
     """Virtual RTHS of ``frame`` under the ground acceleration ``ag`` (sampled at ``fs``); see
     :func:`prepare_vrths` (``partition``: the RTHS benchmark's, :mod:`rths.silva2020`)."""

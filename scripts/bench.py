@@ -254,9 +254,9 @@ def sweep_benchmark(runs=SWEEP_RUNS, duration_s=20.0):
     * speed-up of 2 processes over 1, with a pool started for the study (what ``rths run
       --jobs 2`` does, spawn and imports included) and with a pool already started (steady state).
     """
-    from rths.study import load_study
     from rths.run.executors import execute_batch, process_pool
     from rths.run.study import run_study
+    from rths.study import load_study
 
     with tempfile.TemporaryDirectory(prefix="rths-sweep-") as tmp:
         tmp = Path(tmp)

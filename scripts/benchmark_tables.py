@@ -81,10 +81,10 @@ def main():
     for name, col in (("J2 (tracking)", "j2_nrms_pct"), ("J4 (floor 1 against the reference)", "j4_nrms_floor1_pct")):
         best = sorted(ranked, key=lambda c: means[c][1][col])
         print(f"- by {name}: " + ", ".join(f"`{c}` {fmt(means[c][1][col])}" for c in best)
-              + (f"; then, most trials not ok: " + ", ".join(f"`{c}` ({means[c][0]:.0%} ok)" for c in rest) if rest else ""))
+              + ("; then, most trials not ok: " + ", ".join(f"`{c}` ({means[c][0]:.0%} ok)" for c in rest) if rest else ""))
     ranks = pd.DataFrame({c: means[c][1] for c in ranked}).T[cols].rank(axis=0).mean(axis=1).sort_values()
     print("- by the mean rank over J1-J9: " + ", ".join(f"`{c}` {v:.1f}" for c, v in ranks.items())
-          + (f"; then " + ", ".join(f"`{c}`" for c in rest) if rest else ""))
+          + ("; then " + ", ".join(f"`{c}`" for c in rest) if rest else ""))
     return 0
 
 

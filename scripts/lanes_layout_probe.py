@@ -23,7 +23,7 @@ import time
 import numpy as np
 from numba import njit
 
-from rths.blocks.kernels.kalman import kf_update  # noqa: E402 - after numba's import
+from rths.blocks.kernels.kalman import kf_update
 
 
 @njit(cache=False)

@@ -12,8 +12,8 @@ in every run.
 import argparse
 
 from rths.bundled import example_path, resolve_config
-from rths.study import load_study
 from rths.run.execute import execute_run
+from rths.study import load_study
 
 
 def main():

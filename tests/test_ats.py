@@ -7,12 +7,13 @@ window); what each identifies on a gain-and-delay plant; its filter and its sett
 import math
 from pathlib import Path
 
+import naive
 import numpy as np
 import pytest
+from bench_blocks import ReplayPlant
 from pydantic import ValidationError
 from scipy import signal as sps
 
-import naive
 from rths.blocks.builtin.ats import AtsBlock, butterworth_zoh
 from rths.blocks.compose import Composition
 from rths.blocks.kernels.ats import gram3_skip, lu3_solve
@@ -22,7 +23,6 @@ from rths.blocks.user import resolve_block
 from rths.controllers import AtsController
 from rths.plant import PlantParams
 from rths.simulate import simulate_tracking
-from bench_blocks import ReplayPlant
 
 HERE = Path(__file__).resolve().parent
 

@@ -7,12 +7,12 @@ import math
 import textwrap
 from pathlib import Path
 
+import naive_benchmark as nb
 import numpy as np
 import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-import naive_benchmark as nb
 from rths.blocks.builtin.sensors import BandLimitedNoiseBlock
 from rths.blocks.builtin.substructures import FrameParams, Silva2020PartitionBlock
 from rths.blocks.protocol import Context

@@ -13,9 +13,9 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
+from rths.blocks.builtin import BUILTIN
 from rths.blocks.compose import Composition, loop_source
 from rths.blocks.inline import BlockSourceError, inline_function
-from rths.blocks.builtin import BUILTIN
 from rths.cli import app
 
 ROOT = Path(__file__).resolve().parents[1]

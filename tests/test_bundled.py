@@ -19,13 +19,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from rths.bundled import (EXAMPLE_PREFIX, example_names, example_path, examples_dir, resolve_config,
-                          schema_path)
+from rths.bundled import EXAMPLE_PREFIX, example_names, example_path, examples_dir, resolve_config, schema_path
 from rths.cli import app
-from rths.study import load_studies, load_study
 from rths.errors import ConfigError, InputFileError
 from rths.ground_motions import BUILTIN_RECORDS, builtin_data, builtin_digest, builtin_record
 from rths.json_schema import config_schema, schema_text
+from rths.study import load_studies, load_study
 from rths.study.yamlio import load_with_lines
 
 cli = CliRunner()

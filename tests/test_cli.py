@@ -8,10 +8,10 @@ import pyarrow.parquet as pq
 import pytest
 from typer.testing import CliRunner
 
-from rths.run import execute as execute_mod
-from rths.columns import MEASUREMENT_COLUMNS
 from rths.bundled import example_path
 from rths.cli import app
+from rths.columns import MEASUREMENT_COLUMNS
+from rths.run import execute as execute_mod
 
 QUICKSTART = example_path("quickstart")
 cli = CliRunner()

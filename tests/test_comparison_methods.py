@@ -2,11 +2,11 @@
 
 import textwrap
 
+import naive
 import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-import naive
 from rths.cli import app
 from rths.controllers import KfAdcController, PeController, lagrange_extrapolation_weights
 from rths.plant import PlantParams

@@ -9,16 +9,16 @@ strategy, ``RTHS_FUZZ_MUTANTS`` the seeded mutants of scripts/config_fuzz.py's k
 import os
 import time
 
+import config_mutants
 import pytest
 import yaml
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-import config_mutants
 import rths.study.expand as expand_mod
-from rths.study.locations import CATCH_ALL_SWITCH, INTERNAL_ERROR, catch_all_enabled
-from rths.study import load_studies
 from rths.errors import ConfigError, RthsError
+from rths.study import load_studies
+from rths.study.locations import CATCH_ALL_SWITCH, INTERNAL_ERROR, catch_all_enabled
 
 EXAMPLES = int(os.environ.get("RTHS_FUZZ_EXAMPLES", "500"))
 MUTANTS = int(os.environ.get("RTHS_FUZZ_MUTANTS", "800"))

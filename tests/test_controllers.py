@@ -9,9 +9,9 @@ import inspect
 
 import numpy as np
 import pytest
+from naive import naive_tracking
 from pydantic import TypeAdapter
 
-from naive import naive_tracking
 from rths.controllers import ControllerSpec
 from rths.plant import PlantParams
 from rths.signals import ChirpSignal, SineSignal

@@ -163,8 +163,8 @@ def test_a_user_block_without_annotations_runs_alone(tmp_path):
             def step(s, k, d, dm, f):
                 return s.g * d[k]
         '''))
-    from rths.blocks.compose import Composition, lanes_possible
     from rths.blocks.builtin import BUILTIN
+    from rths.blocks.compose import Composition, lanes_possible
     from rths.blocks.loader import load_block_module
 
     Gain = load_block_module(blocks).Gain

@@ -17,9 +17,9 @@ from pydantic import TypeAdapter, ValidationError
 from rths.errors import ConfigError, InputFileError
 from rths.ground_motions import (
     BUILTIN_RECORDS,
-    G,
     BuiltinRecordSpec,
     FileRecordSpec,
+    G,
     GroundMotion,
     RecordSpec,
     SyntheticRecordSpec,

@@ -3,25 +3,23 @@
 import json
 import textwrap
 
+import naive
 import numpy as np
 import pandas as pd
 import pytest
 from scipy import signal as sps
 from typer.testing import CliRunner
 
+from rths.blocks.kernels.kalman import kf_pass
 from rths.bundled import example_path
 from rths.cli import app
-from rths.study import load_study
-from rths.identification import (fit_nominal_models, fit_pct, kfadc_theta0,
-                                 run_identification_test, simulate_model)
-from rths.blocks.kernels.kalman import kf_pass
-from rths.nominal import PAPER_TABLE4, inverse_coefficients
 from rths.controllers import NoneController
+from rths.identification import fit_nominal_models, fit_pct, kfadc_theta0, run_identification_test, simulate_model
+from rths.nominal import PAPER_TABLE4, inverse_coefficients
 from rths.plant import PlantParams
 from rths.signals import ChirpSignal
 from rths.simulate import simulate_tracking
-
-import naive
+from rths.study import load_study
 
 FS = 1024.0
 CHIRP = ChirpSignal(type="chirp", f0_hz=0.1, f1_hz=10.0, amplitude_m=0.005, duration_s=60.0)

@@ -5,9 +5,9 @@ import math
 
 import numpy as np
 import pytest
+from naive import naive_indicators
 from pydantic import ValidationError
 
-from naive import naive_indicators
 from rths.indicators import IndicatorSettings, Window, delay_samples, tracking_indicators
 
 FS = 1024.0

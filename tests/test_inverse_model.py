@@ -14,10 +14,10 @@ from math import comb, factorial
 
 import numpy as np
 import pytest
+from naive import NaiveZohModel, im_naive, inverse_coeffs_naive
 from numpy.polynomial import Polynomial
 from scipy import signal as sps
 
-from naive import NaiveZohModel, im_naive, inverse_coeffs_naive
 from rths.blocks.kernels.inverse_model import im_apply
 from rths.nominal import PAPER_TABLE4, ExplicitNominal, im_weights, inverse_coefficients, zoh_state_space
 

@@ -2,8 +2,8 @@
 
 import numpy as np
 import pytest
-
 from naive import kf_update_naive
+
 from rths.blocks.kernels.kalman import kf_update
 
 

@@ -10,6 +10,7 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
+from bench_blocks import ReplayPlant
 from pydantic import ValidationError
 from scipy import signal as sps
 from typer.testing import CliRunner
@@ -25,7 +26,6 @@ from rths.indicators import tracking_indicators
 from rths.plant import PlantParams
 from rths.sensors import BandLimitedNoise, Converter
 from rths.simulate import simulate_tracking
-from bench_blocks import ReplayPlant
 
 LEAD_NUM, LEAD_DEN = [50.8316, 8570.40], [1.0, 8570.40]
 

@@ -74,12 +74,12 @@ def test_q_beyond_any_integer_beside_a_cross_study_reference(tmp_path, q, found)
 
 def test_a_sample_rate_of_1e308(tmp_path):
     # 10 s x 1e308 Hz is inf ticks: round(inf) raised OverflowError in the window check and the run's length
-    cfg = write(tmp_path, f"""\
+    cfg = write(tmp_path, """\
         study: fast
         sample_rate_hz: 1e308
         signals:
-          sine: {{type: sine, frequency_hz: 2.0, amplitude_m: 0.005, duration_s: 10.0}}
-        controllers: {{none: {{}}}}
+          sine: {type: sine, frequency_hz: 2.0, amplitude_m: 0.005, duration_s: 10.0}
+        controllers: {none: {}}
         """)
     assert refused(cfg) == [f"{cfg}:4: signals.sine: 10 s at 1e+308 Hz is more ticks than a number can hold; "
                             f"expected at most 20000000 ticks per run (shorten duration_s or lower sample_rate_hz)"]
@@ -364,11 +364,11 @@ def test_set_of_a_list_element(tmp_path):
         f"{cfg} (--set): sensors.first.enabled: sensors is a list of 3 entries; expected an index (0..2) after "
         f"sensors, found 'first'"]
     # an element of a list of numbers, in a file with studies: too
-    multi = write(tmp_path, f"""\
+    multi = write(tmp_path, """\
         studies:
           - study: a
-            controllers: {{none: {{}}}}
-            vrths: {{records: {{s: {{type: synthetic, seed: 1, duration_s: 1.0}}}}, scaling: {{pga_g: [0.2, 0.4]}}}}
+            controllers: {none: {}}
+            vrths: {records: {s: {type: synthetic, seed: 1, duration_s: 1.0}}, scaling: {pga_g: [0.2, 0.4]}}
         """, "m.yaml")
     study = load_studies(multi, ["a.vrths.scaling.pga_g.1=0.3"])[0]
     assert study.config.vrths.scaling.pga_g == [0.2, 0.3]

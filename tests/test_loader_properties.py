@@ -12,10 +12,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from rths.results import store
 from rths.errors import InputFileError
 from rths.ground_motions import read_record
 from rths.identification import load_identified_nominal, load_identified_scalar, load_identified_vector
+from rths.results import store
 from rths.signals import read_displacement_csv
 
 PROPS = settings(max_examples=int(os.environ.get("RTHS_FUZZ_EXAMPLES", "200")), deadline=None,

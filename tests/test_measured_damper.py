@@ -3,13 +3,13 @@ from generated displacement-force tests."""
 
 import json
 
+import naive
 import numpy as np
 import pandas as pd
 import pytest
+from measured_files import damper_rig
 from typer.testing import CliRunner
 
-import naive
-from measured_files import damper_rig
 from rths.cli import app
 from rths.measured.damper_fit import DamperFitConfig, bouc_wen_E, fit_damper, load_tests
 from rths.plant import DamperParams

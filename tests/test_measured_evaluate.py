@@ -12,9 +12,9 @@ import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
+from measured_files import tracking_run, write_mat, write_parquet, write_text
 from typer.testing import CliRunner
 
-from measured_files import tracking_run, write_mat, write_parquet, write_text
 from rths.cli import app
 from rths.indicators import IndicatorSettings, tracking_indicators
 

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
 from measured_files import write_mat, write_parquet, write_text
+
 from rths.errors import InputFileError
 from rths.measured.files import DataSpec, read_measured, read_table, split_unit
 

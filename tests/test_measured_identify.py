@@ -7,9 +7,9 @@ import textwrap
 import numpy as np
 import pandas as pd
 import pytest
+from measured_files import linear_rig, write_mat, write_text
 from typer.testing import CliRunner
 
-from measured_files import linear_rig, write_mat, write_text
 from rths.cli import app
 from rths.identification import IdentificationSettings, identify, load_identified_nominal
 

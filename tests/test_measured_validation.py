@@ -2,13 +2,13 @@
 
 import json
 
+import naive
 import numpy as np
 import pandas as pd
 import pytest
+from measured_files import tracking_run, write_text
 from typer.testing import CliRunner
 
-import naive
-from measured_files import tracking_run, write_text
 from rths.cli import app
 from rths.identification import fit_pct
 from rths.measured.frf import xcorr_delay

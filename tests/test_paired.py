@@ -9,8 +9,15 @@ import pytest
 from typer.testing import CliRunner
 
 from rths.cli import app
-from rths.results.paired import (bootstrap_ci, paired_table, percentile_interval, quantile_inf, resample_indices,
-                                 bootstrap_rng, sample_columns)
+from rths.results.paired import (
+    bootstrap_ci,
+    bootstrap_rng,
+    paired_table,
+    percentile_interval,
+    quantile_inf,
+    resample_indices,
+    sample_columns,
+)
 from rths.study import load_study
 
 cli = CliRunner()

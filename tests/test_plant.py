@@ -12,16 +12,16 @@ import math
 
 import numpy as np
 import pytest
+from naive import NaivePlant, bouc_wen, plant_rhs, rk4_tick
 from scipy import signal as sps
 from scipy.integrate import solve_ivp
 
-from naive import NaivePlant, bouc_wen, plant_rhs, rk4_tick
-from rths.indicators import tracking_indicators
 from rths.blocks.kernels.plant import bouc_wen_rate, damper_force, plant_advance, plant_derivs
+from rths.indicators import tracking_indicators
 from rths.plant import (
-    PlantConsts,
     ActuatorParams,
     DamperParams,
+    PlantConsts,
     PlantParams,
     linearised_state_space,
     linearised_unloaded_massless_tf,

@@ -17,8 +17,8 @@ import pytest
 import typer
 from typer.testing import CliRunner
 
-from rths.cli import app as rths_app
 from rths import figures as figures_mod
+from rths.cli import app as rths_app
 from rths.commands import plots, report
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"

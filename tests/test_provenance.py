@@ -8,12 +8,12 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from rths.run import execute as execute_mod
-from rths.results import store
 from rths.cli import app
-from rths.study import load_study
 from rths.columns import MEASUREMENT_COLUMNS
+from rths.results import store
+from rths.run import execute as execute_mod
 from rths.run.study import run_study
+from rths.study import load_study
 
 cli = CliRunner()
 

@@ -13,10 +13,10 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from rths.run import execute as execute_mod
 from rths.cli import app
-from rths.study import load_study
 from rths.columns import MEASUREMENT_COLUMNS
+from rths.run import execute as execute_mod
+from rths.study import load_study
 
 cli = CliRunner()
 MEASURED = MEASUREMENT_COLUMNS  # timings differ between executions; every other column must not

@@ -3,17 +3,17 @@ its plain-Python twin, the building cases, the partition, the sensors and conver
 
 from pathlib import Path
 
+import naive_silva2020 as nv
 import numpy as np
 import pytest
 from scipy import signal as sps
 from scipy.linalg import expm
 
-import naive_silva2020 as nv
 from rths.blocks.builtin.silva2020 import silva2020_consts
 from rths.blocks.kernels.silva2020 import convert
 from rths.blocks.user import UserBlockSpec, resolve_block
 from rths.controllers import NoneController
-from rths.ground_motions import synthetic_record, resample
+from rths.ground_motions import resample, synthetic_record
 from rths.plant import PlantParams
 from rths.sensors import BandLimitedNoise, Converter
 from rths.silva2020 import PartitionSpec, Silva2020Params, linear_state_space, partition, transfer_function

@@ -30,9 +30,19 @@ from hypothesis import strategies as st
 from pydantic import TypeAdapter, ValidationError
 
 from rths.errors import ConfigError, RthsError
-from rths.ground_motions import (G, MAX_ANALYTIC_DURATION_S, MAX_ANALYTIC_FREQUENCY_HZ, ChirpRecordSpec, RecordSpec,
-                                 SineRecordSpec, grid_count, load_record, resample, synthetic_record)
-from rths.ground_motions import analytic
+from rths.ground_motions import (
+    MAX_ANALYTIC_DURATION_S,
+    MAX_ANALYTIC_FREQUENCY_HZ,
+    ChirpRecordSpec,
+    G,
+    RecordSpec,
+    SineRecordSpec,
+    analytic,
+    grid_count,
+    load_record,
+    resample,
+    synthetic_record,
+)
 from rths.results.store import STALE_PARAMS, encode_run, read_run, reuse_verdict
 from rths.study import load_studies
 from rths.study.locations import INTERNAL_ERROR

@@ -7,9 +7,9 @@ import pytest
 from typer.testing import CliRunner
 
 from rths.cli import app
+from rths.errors import ConfigError
 from rths.study import load_study
 from rths.study.expand import MAX_RUNS, noise_seed
-from rths.errors import ConfigError
 
 cli = CliRunner()
 

@@ -2,22 +2,21 @@
 
 import textwrap
 
+import naive
 import numpy as np
 import pandas as pd
 import pytest
 from scipy import signal as sps
 from typer.testing import CliRunner
 
-import naive
 from rths.cli import app
 from rths.controllers import AemAcController, ImController, NoneController, ProposedController
 from rths.ground_motions import BuiltinRecordSpec, FileRecordSpec, builtin_data, resample, synthetic_record
-from rths.indicators import IndicatorSettings, tracking_indicators
+from rths.indicators import IndicatorSettings, global_indicator_names, global_indicators, tracking_indicators
 from rths.plant import PlantParams
 from rths.signals import ReferenceResponseSignal
 from rths.simulate import simulate_tracking
 from rths.structures import paper_3story, state_space
-from rths.indicators import global_indicator_names, global_indicators
 from rths.vrths import prepare_ground_motion, simulate_reference, simulate_vrths
 
 FS = 1024.0

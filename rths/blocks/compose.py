@@ -31,9 +31,16 @@ import sys
 from pathlib import Path
 
 from .inline import inline_function
-from .protocol import FUNCTIONS, block_location, state_fields
-from .status import (CAP_FORCE, CAP_STROKE, CAP_VALUE, CAP_VELOCITY, STATUS_FORCE_CAPACITY, STATUS_STROKE_CAPACITY,
-                     STATUS_VELOCITY_CAPACITY)
+from .protocol import FUNCTIONS, state_fields
+from .status import (
+    CAP_FORCE,
+    CAP_STROKE,
+    CAP_VALUE,
+    CAP_VELOCITY,
+    STATUS_FORCE_CAPACITY,
+    STATUS_STROKE_CAPACITY,
+    STATUS_VELOCITY_CAPACITY,
+)
 
 ROLES = ("plant", "controller", "substructure")
 # the culprit codes the loop returns with a status: which block's output ended the run
@@ -93,7 +100,7 @@ def _body(prefix, block, fname, inputs, outputs, alias, lane=None):
                            lane_kinds(block) if lane is not None else None, origins=True)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def lane_kinds(block):
     """{field: "number" | "array" | "record"} from the State's annotations (lane mode stacks
     each field over the lanes, lane first); None when a field's kind cannot be told."""

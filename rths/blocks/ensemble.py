@@ -157,7 +157,7 @@ def _unstack(block, stacked, m, original):
                          for v, o, is_array in zip(stacked, original, arrays)])
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _unstack_plan(block):
     # which fields are arrays, and where the lane is: asked for every run of every chunk
     from .compose import lane_kinds, lanes_innermost

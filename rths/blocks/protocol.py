@@ -66,7 +66,7 @@ function must follow), which numba compiles once and caches.
 import functools
 import inspect
 from dataclasses import dataclass, field
-from typing import ClassVar, Optional
+from typing import ClassVar
 
 import numpy as np
 from pydantic import BaseModel
@@ -100,7 +100,7 @@ class Context:
     fs: float  # controller rate [Hz]
     n_ticks: int  # N
     substeps: int = 2  # the study's plant sub-steps per tick
-    seed: Optional[int] = None  # the run's random seed (sensor noise), when it has one
+    seed: int | None = None  # the run's random seed (sensor noise), when it has one
     extra: dict = field(default_factory=dict)  # kind-specific inputs (a substructure's ground motion ...)
     lanes: bool = False  # set up for an ensemble: zeros() may return placeholders (below)
 
@@ -215,7 +215,7 @@ class SensorBlock(Block):
     in ``sensors:``, then the processing (rths.blocks.compose checks both)."""
 
     kind = "sensor"
-    role: ClassVar[Optional[str]] = None
+    role: ClassVar[str | None] = None
 
 
 def block_location(block) -> str:
@@ -226,7 +226,7 @@ def block_location(block) -> str:
         return block.__qualname__
 
 
-def sensor_role(block) -> Optional[str]:
+def sensor_role(block) -> str | None:
     """``block``'s role (:data:`SENSOR_ROLES`) if it defines ``measure``, else None; a sensor that
     measures and declares no role is an error that says what to add."""
     if "measure" not in block.functions():

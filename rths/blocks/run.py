@@ -2,16 +2,31 @@
 (many runs in one call: :mod:`rths.blocks.ensemble`)."""
 
 from dataclasses import dataclass, field
-from typing import Optional
 from time import perf_counter
 
 import numpy as np
 
-from .status import (CAP_VALUE, STATUS_BOUND, STATUS_ERROR, STATUS_FORCE_CAPACITY, STATUS_NONFINITE, STATUS_OK,
-                     STATUS_STROKE, STATUS_STROKE_CAPACITY, STATUS_VELOCITY_CAPACITY)
-from .compose import (CULPRIT_CONTROLLER, CULPRIT_PLANT, CULPRIT_SENSOR0, CULPRIT_SUBSTRUCTURE,
-                      Composition, composed_loop, measures)
+from .compose import (
+    CULPRIT_CONTROLLER,
+    CULPRIT_PLANT,
+    CULPRIT_SENSOR0,
+    CULPRIT_SUBSTRUCTURE,
+    Composition,
+    composed_loop,
+    measures,
+)
 from .protocol import state_signature
+from .status import (
+    CAP_VALUE,
+    STATUS_BOUND,
+    STATUS_ERROR,
+    STATUS_FORCE_CAPACITY,
+    STATUS_NONFINITE,
+    STATUS_OK,
+    STATUS_STROKE,
+    STATUS_STROKE_CAPACITY,
+    STATUS_VELOCITY_CAPACITY,
+)
 
 STATUS_WORDS = {STATUS_OK: "ok", STATUS_NONFINITE: "diverged", STATUS_STROKE: "diverged",
                 STATUS_BOUND: "diverged", STATUS_ERROR: "diverged",
@@ -56,7 +71,7 @@ class LoopResult:
     blocks: list = field(default_factory=list)  # [(role label, block)] in state order
     lanes: int = 1  # the runs of the loop call that gave it (an ensemble's: more than one)
     capacity: np.ndarray = field(default_factory=capacity_array)  # the limits and the value that reached one
-    x_true: Optional[np.ndarray] = None  # the true piston position, where a sensor measures (else dm is it)
+    x_true: np.ndarray | None = None  # the true piston position, where a sensor measures (else dm is it)
 
     @property
     def x(self) -> np.ndarray:
@@ -117,7 +132,7 @@ def _setup(role, block, params, ctx, signed=False):
         state = block.setup(params, ctx)
         sig = state_signature(block, state)
         return (state, sig) if signed else state
-    except Exception as exc:  # noqa: BLE001 - named and re-raised: the run becomes an error row
+    except Exception as exc:  # named and re-raised: the run becomes an error row
         raise BlockRunError(f"{role} block {block.name!r}: set-up failed: {type(exc).__name__}: {exc}") from exc
 
 

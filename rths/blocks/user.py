@@ -97,9 +97,8 @@ def check_block(cls, kind: str):
         fns = cls.functions()
     except TypeError as exc:
         raise BlockRefError(str(exc)) from None
-    from .protocol import FUNCTIONS
-
     from .check import check_function
+    from .protocol import FUNCTIONS
 
     for fname in fns:
         inputs, outputs, _ = FUNCTIONS[kind][fname]

@@ -5,14 +5,29 @@ from __future__ import annotations
 import math
 import sys
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
-from ..results.check import (_PROBLEM, _RANK, CHANGED, DEFAULT_ATOL, DEFAULT_RTOL, DEFAULT_SAMPLE_RATE_HZ, J1_COLUMN,
-                             J1_SAMPLES, MAX_OFFENDERS, STATUS, TOLERANCE, NAN, CheckInputError, CheckReport,
-                             check_results, parse_tol)
 from ..results.baseline import update_baseline
+from ..results.check import (
+    _PROBLEM,
+    _RANK,
+    CHANGED,
+    DEFAULT_ATOL,
+    DEFAULT_RTOL,
+    DEFAULT_SAMPLE_RATE_HZ,
+    J1_COLUMN,
+    J1_SAMPLES,
+    MAX_OFFENDERS,
+    NAN,
+    STATUS,
+    TOLERANCE,
+    CheckInputError,
+    CheckReport,
+    check_results,
+    parse_tol,
+)
 
 # ----------------------------------------------------------------------------------------------
 # command line
@@ -110,11 +125,11 @@ def register(app: typer.Typer):
         baseline: Annotated[Path, typer.Option("--baseline", help="baseline: a study folder or a root, or "
                                                "example:baseline (the stored results of `rths run example:baseline`, "
                                                "shipped with rths)", show_default=False)],
-        rtol: Annotated[Optional[float], typer.Option("--rtol", help=f"relative tolerance, every indicator "
+        rtol: Annotated[float | None, typer.Option("--rtol", help=f"relative tolerance, every indicator "
                                                       f"but J1 (default {DEFAULT_RTOL:g})", show_default=False)] = None,
-        atol: Annotated[Optional[float], typer.Option("--atol", help=f"absolute tolerance, every indicator "
+        atol: Annotated[float | None, typer.Option("--atol", help=f"absolute tolerance, every indicator "
                                                       f"but J1 (default {DEFAULT_ATOL:g})", show_default=False)] = None,
-        tol: Annotated[Optional[list[str]], typer.Option("--tol", help="per column: COLUMN=RTOL[,ATOL], COLUMN "
+        tol: Annotated[list[str] | None, typer.Option("--tol", help="per column: COLUMN=RTOL[,ATOL], COLUMN "
                                                          "may be a pattern (j4*); repeatable; J1 too")] = None,
         update: Annotated[bool, typer.Option("--update", help="store the results as the baseline (on purpose) "
                                              "and exit 0")] = False,

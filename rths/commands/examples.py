@@ -11,12 +11,19 @@ The worker functions live in :mod:`rths.bundled`.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
-from ..bundled import (EXAMPLE_PREFIX, SCHEMA_FILE, example_names, example_path, example_summary, examples_dir,
-                       schema_path)
+from ..bundled import (
+    EXAMPLE_PREFIX,
+    SCHEMA_FILE,
+    example_names,
+    example_path,
+    example_summary,
+    examples_dir,
+    schema_path,
+)
 from ..errors import ConfigError
 
 
@@ -103,7 +110,7 @@ def register(app: typer.Typer) -> None:
 
     @examples_app.command("copy")
     def copy(
-        names: Annotated[Optional[list[str]], typer.Argument(help="example names (default: all)",
+        names: Annotated[list[str] | None, typer.Argument(help="example names (default: all)",
                                                               show_default=False)] = None,
         to: Annotated[Path, typer.Option("--to", help="destination folder (the layout below it is kept)")] = Path("."),
         force: Annotated[bool, typer.Option("--force", help="overwrite files that differ")] = False,

@@ -8,7 +8,7 @@ Bad input (a config, a flag, a file) is reported as ``FILE:LINE: ...`` with exit
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
@@ -16,23 +16,23 @@ from ..errors import ConfigError, RthsError
 from .output import DataOutput, check_format, console
 
 FilesArg = Annotated[list[Path], typer.Argument(help="measured files (CSV / text, .mat, .parquet)", show_default=False)]
-ConfigOpt = Annotated[Optional[Path], typer.Option("--config", "-c", help="settings (YAML); flags win over it",
+ConfigOpt = Annotated[Path | None, typer.Option("--config", "-c", help="settings (YAML); flags win over it",
                                                    show_default=False)]
 OutOpt = Annotated[Path, typer.Option("--out", help="results root; writes DIR/<name>/")]
-NameOpt = Annotated[Optional[str], typer.Option("--name", help="results folder name (the config's `study`)",
+NameOpt = Annotated[str | None, typer.Option("--name", help="results folder name (the config's `study`)",
                                                 show_default=False)]
-ColumnOpt = Annotated[Optional[list[str]], typer.Option(
+ColumnOpt = Annotated[list[str] | None, typer.Option(
     "--column", help="ROLE=NAME (or ROLE=NUMBER): time, desired, command, measured, force, ns_floor<l>, "
                      "ref_floor<l>; repeatable")]
-UnitsOpt = Annotated[Optional[str], typer.Option("--units", help="displacement unit: m or mm (default: from the "
+UnitsOpt = Annotated[str | None, typer.Option("--units", help="displacement unit: m or mm (default: from the "
                                                                  "file's header)", show_default=False)]
-ForceUnitsOpt = Annotated[Optional[str], typer.Option("--force-units", help="N or kN", show_default=False)]
-TimeUnitsOpt = Annotated[Optional[str], typer.Option("--time-units", help="s or ms", show_default=False)]
-RateOpt = Annotated[Optional[float], typer.Option("--sample-rate", help="the files' sample rate [Hz] (default: "
+ForceUnitsOpt = Annotated[str | None, typer.Option("--force-units", help="N or kN", show_default=False)]
+TimeUnitsOpt = Annotated[str | None, typer.Option("--time-units", help="s or ms", show_default=False)]
+RateOpt = Annotated[float | None, typer.Option("--sample-rate", help="the files' sample rate [Hz] (default: "
                                                                         "header or time column)", show_default=False)]
-ResampleOpt = Annotated[Optional[float], typer.Option("--resample", help="resample the files to this rate [Hz]",
+ResampleOpt = Annotated[float | None, typer.Option("--resample", help="resample the files to this rate [Hz]",
                                                       show_default=False)]
-SetOpt = Annotated[Optional[list[str]], typer.Option("--set", help="any config key: dotted.key=value (repeatable)")]
+SetOpt = Annotated[list[str] | None, typer.Option("--set", help="any config key: dotted.key=value (repeatable)")]
 QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="no table")]
 
 
@@ -95,7 +95,7 @@ def register(app: typer.Typer) -> None:
     def evaluate(files: FilesArg, config: ConfigOpt = None, out: OutOpt = Path("results"), name: NameOpt = None,
                  column: ColumnOpt = None, units: UnitsOpt = None, force_units: ForceUnitsOpt = None,
                  time_units: TimeUnitsOpt = None, sample_rate: RateOpt = None, resample: ResampleOpt = None,
-                 profile: Annotated[Optional[list[str]], typer.Option(
+                 profile: Annotated[list[str] | None, typer.Option(
                      "--profile", help="seed and/or silva2020 (repeatable; default both)")] = None,
                  set_: SetOpt = None, quiet: QuietOpt = False,
                  format_: Annotated[str, typer.Option(
@@ -144,13 +144,13 @@ def register(app: typer.Typer) -> None:
 
     @app.command("replay")
     def replay_cmd(files: FilesArg, config: ConfigOpt = None, out: OutOpt = Path("results"), name: NameOpt = None,
-                   study: Annotated[Optional[Path], typer.Option(
+                   study: Annotated[Path | None, typer.Option(
                        "--study", help="take the plant (and its RK4 step) from this study config's plant: section "
                                    "(a file or example:NAME)",
                        show_default=False)] = None,
-                   study_name: Annotated[Optional[str], typer.Option(
+                   study_name: Annotated[str | None, typer.Option(
                        "--study-name", help="which study of a multi-study --study file", show_default=False)] = None,
-                   substeps: Annotated[Optional[int], typer.Option(
+                   substeps: Annotated[int | None, typer.Option(
                        "--substeps", min=1, help="RK4 sub-steps per sample of the file (default: the study's step, "
                                                  "else at most 1/2048 s)", show_default=False)] = None,
                    column: ColumnOpt = None, units: UnitsOpt = None, force_units: ForceUnitsOpt = None,
@@ -215,12 +215,12 @@ def _study_plant(path, name):
 
 def _register_damper(app: typer.Typer) -> None:
     @app.command("fit-damper")
-    def fit_damper_cmd(files: Annotated[Optional[list[Path]], typer.Argument(
+    def fit_damper_cmd(files: Annotated[list[Path] | None, typer.Argument(
                            help="displacement-force tests (or the config's tests:)", show_default=False)] = None,
-                       current: Annotated[Optional[list[float]], typer.Option(
+                       current: Annotated[list[float] | None, typer.Option(
                            "--current", help="the damper current of the files [A]: once for all, or once per file")] = None,
                        config: ConfigOpt = None, out: OutOpt = Path("results"), name: NameOpt = None,
-                       mode: Annotated[Optional[str], typer.Option(
+                       mode: Annotated[str | None, typer.Option(
                            "--mode", help="per_level (default) or current_dependent", show_default=False)] = None,
                        column: ColumnOpt = None, units: UnitsOpt = None, force_units: ForceUnitsOpt = None,
                        time_units: TimeUnitsOpt = None, sample_rate: RateOpt = None, resample: ResampleOpt = None,

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
@@ -19,7 +19,7 @@ def register(app: typer.Typer) -> None:
     def plot(
         results_dir: Annotated[Path, typer.Argument(help="a study's results folder, or a root holding several",
                                                     show_default=False)],
-        out: Annotated[Optional[Path], typer.Option(
+        out: Annotated[Path | None, typer.Option(
             "--out", help="figure folder (default RESULTS_DIR/<study>/figures/)", show_default=False)] = None,
         max_runs: Annotated[int, typer.Option("--max-runs", min=0, help="at most this many runs' histories "
                                               "plotted per study")] = DEFAULT_MAX_RUNS,

@@ -17,20 +17,31 @@ import base64
 import json
 import os
 import tempfile
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from html import escape
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import numpy as np
 import typer
 
-from .. import __version__
+from .. import __version__, figures
 from ..errors import RthsError
-from .. import figures
-from ..figures.common import (DEFAULT_MAX_RUNS, FRF_FILE, INDICATORS_FILE, MODELS_FILE, SUMMARY_FILE, ResultsError,
-                              axis_columns, find_studies, indicator_label, metadata_json, read_parquet, safe_name,
-                              study_kind)
+from ..figures.common import (
+    DEFAULT_MAX_RUNS,
+    FRF_FILE,
+    INDICATORS_FILE,
+    MODELS_FILE,
+    SUMMARY_FILE,
+    ResultsError,
+    axis_columns,
+    find_studies,
+    indicator_label,
+    metadata_json,
+    read_parquet,
+    safe_name,
+    study_kind,
+)
 from ..results.layout import BEST_FILE, PAIRED_FILE, SELECTION_FILE, SENSITIVITY_FILE, TRIALS_FILE
 
 DIGITS = 4  # significant digits shown in tables
@@ -350,7 +361,7 @@ def write_report(results_dir, out_file=None, max_runs: int = DEFAULT_MAX_RUNS) -
         while sid in ids:
             sid, k = f"{base}-{k}", k + 1
         ids.append(sid)
-    now = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    now = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
     title = "rths report: " + ", ".join(names)
     doc = [
         "<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
@@ -385,7 +396,7 @@ def register(app: typer.Typer) -> None:
     def report(
         results_dir: Annotated[Path, typer.Argument(help="a study's results folder, or a root holding several",
                                                     show_default=False)],
-        out: Annotated[Optional[Path], typer.Option("--out", help="HTML file (default RESULTS_DIR/report.html)",
+        out: Annotated[Path | None, typer.Option("--out", help="HTML file (default RESULTS_DIR/report.html)",
                                                     show_default=False)] = None,
         max_runs: Annotated[int, typer.Option("--max-runs", min=0, help="at most this many runs' histories "
                                               "plotted per study")] = DEFAULT_MAX_RUNS,

@@ -7,7 +7,7 @@ The shipped configs name the copy in ``rths/examples/schema.json`` on their firs
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
@@ -17,7 +17,7 @@ def register(app: typer.Typer) -> None:
 
     @app.command("schema")
     def schema(
-        out: Annotated[Optional[Path], typer.Option("--out", help="write to FILE instead of stdout",
+        out: Annotated[Path | None, typer.Option("--out", help="write to FILE instead of stdout",
                                                     show_default=False)] = None,
     ):
         """Print the JSON Schema (draft-07) of a config: tracking, identify and multi-study files."""

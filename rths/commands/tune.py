@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
@@ -100,11 +100,11 @@ def register(app: typer.Typer) -> None:
                                                show_default=False)],
         out: Annotated[Path, typer.Option("--out", help="results root; the study writes DIR/<study>/")] = Path("results"),
         jobs: Annotated[int, typer.Option("--jobs", "-j", min=1, help="worker processes (spawn)")] = 1,
-        set_: Annotated[Optional[list[str]], typer.Option("--set", help="override a config value: dotted.key=value; "
+        set_: Annotated[list[str] | None, typer.Option("--set", help="override a config value: dotted.key=value; "
                                                                   "NAME.dotted.key=value: study NAME's only")] = None,
-        study_: Annotated[Optional[list[str]], typer.Option(
+        study_: Annotated[list[str] | None, typer.Option(
             "--study", help="only this study of the file (and the ones it reads from; repeatable)")] = None,
-        only_: Annotated[Optional[list[str]], typer.Option(
+        only_: Annotated[list[str] | None, typer.Option(
             "--only", help="keep only these entries of a mapping: KEY=NAME[,NAME...] (repeatable)")] = None,
         quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar or summary")] = False,
         fresh: Annotated[bool, typer.Option("--fresh", help="recompute every trial and run, whatever is stored")] = False,
@@ -115,7 +115,8 @@ def register(app: typer.Typer) -> None:
 
         Exit code: 0; 1 when a study's best trial has runs that did not end ok, or no trial has a
         finite objective (said in its last line); 2 on bad input; 130 when interrupted."""
-        from .loading import check_out as _check_out, load as _load
+        from .loading import check_out as _check_out
+        from .loading import load as _load
 
         studies = _load(config, set_, out, studies=study_, cuts=only_, verb="loading")
         tunes = [i for i, s in enumerate(studies) if s.kind == "tune"]

@@ -36,10 +36,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .common import DEFAULT_MAX_RUNS, INDICATORS_FILE, MODELS_FILE, ResultsError, _Writer, find_studies, study_kind  # noqa: F401
+from .common import DEFAULT_MAX_RUNS, INDICATORS_FILE, MODELS_FILE, ResultsError, _Writer, find_studies, study_kind
 from .identify import _identify_study
 from .tracking import _tracking_study
-
 
 # ----------------------------------------------------------------------------------------------
 # workers

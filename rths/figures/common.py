@@ -5,18 +5,15 @@ from __future__ import annotations
 import json
 import re
 from pathlib import Path
-from typing import Optional
 
 import numpy as np
 
 from ..errors import RthsError
 
-
-
-
 DEFAULT_MAX_RUNS = 20
 DPI = 110
-from ..results.layout import INDICATORS_FILE, SUMMARY_FILE, TRIALS_FILE  # noqa: E402,F401 (re-exported)
+from ..results.layout import INDICATORS_FILE, SUMMARY_FILE, TRIALS_FILE  # noqa: E402 (re-exported)
+
 MODELS_FILE = "nominal_models.parquet"
 FRF_FILE = "frequency_response.parquet"
 IDENT_HISTORY_FILE = "identification.parquet"
@@ -40,7 +37,7 @@ class ResultsError(RthsError, ValueError):
 # reading a results folder
 # ----------------------------------------------------------------------------------------------
 
-def study_kind(folder: Path) -> Optional[str]:
+def study_kind(folder: Path) -> str | None:
     """``"tracking"``, ``"identify"``, ``"tune"`` or None (not a study folder)."""
     if (folder / INDICATORS_FILE).is_file():
         return "tracking"

@@ -7,9 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .common import FRF_FILE, IDENT_HISTORY_FILE, MODELS_FILE, _figure, _Writer, metadata_json, read_parquet, safe_name
 from .tracking import _plot_zoomed
-from .common import (FRF_FILE, IDENT_HISTORY_FILE, MODELS_FILE, _Writer, _figure, metadata_json, read_parquet, safe_name)
-
 
 # ----------------------------------------------------------------------------------------------
 # identification

@@ -7,9 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .common import _Writer, _figure, indicator_label, read_parquet, safe_name
-
 from ..results.layout import PAIRED_FILE, SENSITIVITY_FILE, TRIALS_FILE
+from .common import _figure, _Writer, indicator_label, read_parquet, safe_name
 
 
 def _ecdf(values):

@@ -8,9 +8,24 @@ from pathlib import Path
 
 import numpy as np
 
-from .common import (INDICATORS_FILE, ResultsError, SUMMARY_FILE, _J, _Writer, _axis_short, _bars_mean_std, _bars_per_signal, _figure, _fmt_axis_value, _is_missing, axis_columns, metadata_json, read_parquet, safe_name)
 from ..results.layout import HISTORIES_FOLDER, SELECTION_FILE
-
+from .common import (
+    _J,
+    INDICATORS_FILE,
+    SUMMARY_FILE,
+    ResultsError,
+    _axis_short,
+    _bars_mean_std,
+    _bars_per_signal,
+    _figure,
+    _fmt_axis_value,
+    _is_missing,
+    _Writer,
+    axis_columns,
+    metadata_json,
+    read_parquet,
+    safe_name,
+)
 
 # ----------------------------------------------------------------------------------------------
 # history figures
@@ -244,7 +259,7 @@ def _run_figures(w: _Writer, study, row, h, ate_series, axes=(), ctype=None):
             fig.legend(loc="outside lower center", fontsize=8, ncols=2)
             w.save(fig, f"hysteresis_{tag}", f"{sig}, {ctrl}: MR damper force vs displacement (hysteresis)")
 
-    floors = sorted((int(m.group(1)) for c in h.columns if (m := re.fullmatch(r"ns_floor(\d+)_m", c))))
+    floors = sorted(int(m.group(1)) for c in h.columns if (m := re.fullmatch(r"ns_floor(\d+)_m", c)))
     floors = [i for i in floors if f"ref_floor{i}_m" in h.columns]
     if floors:
         fig = _figure(11, 2.3 * len(floors) + 0.9)

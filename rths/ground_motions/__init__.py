@@ -18,8 +18,34 @@ times t_k = k / f_s instead of resampled.
 """
 
 # the record, its readers, synthetic records and the specs a study names one by (one module each)
-from .motion import (G, SUPPORTED_FORMATS, GroundMotion, scale_by, scale_to_pga, grid_count, resample)  # noqa: F401
-from .readers import (read_record, read_csv_record, read_mat_record, read_at2_record)  # noqa: F401
-from .synthetic import (kanai_tajimi_envelope, MAX_SYNTHETIC_SAMPLES, synthetic_record)  # noqa: F401
-from .analytic import (MAX_ANALYTIC_DURATION_S, MAX_ANALYTIC_FREQUENCY_HZ, MAX_ANALYTIC_SAMPLES, chirp_acceleration, sine_acceleration, on_grid)  # noqa: F401
-from .specs import (FileRecordSpec, SyntheticRecordSpec, ChirpRecordSpec, SineRecordSpec, ANALYTIC_RECORD_SPECS, BUILTIN_PACKAGE_DIR, BUILTIN_MANIFEST, builtin_catalog, builtin_manifest, BUILTIN_RECORDS, builtin_data, builtin_digest, builtin_record, BuiltinRecordSpec, BUILTIN_TAG, RECORD_FORMS, RecordSpec, load_record)  # noqa: F401
+from .analytic import (  # noqa: F401
+    MAX_ANALYTIC_DURATION_S,
+    MAX_ANALYTIC_FREQUENCY_HZ,
+    MAX_ANALYTIC_SAMPLES,
+    chirp_acceleration,
+    on_grid,
+    sine_acceleration,
+)
+from .motion import SUPPORTED_FORMATS, G, GroundMotion, grid_count, resample, scale_by, scale_to_pga  # noqa: F401
+from .readers import read_at2_record, read_csv_record, read_mat_record, read_record  # noqa: F401
+from .specs import (  # noqa: F401
+    ANALYTIC_RECORD_SPECS,
+    BUILTIN_MANIFEST,
+    BUILTIN_PACKAGE_DIR,
+    BUILTIN_RECORDS,
+    BUILTIN_TAG,
+    RECORD_FORMS,
+    BuiltinRecordSpec,
+    ChirpRecordSpec,
+    FileRecordSpec,
+    RecordSpec,
+    SineRecordSpec,
+    SyntheticRecordSpec,
+    builtin_catalog,
+    builtin_data,
+    builtin_digest,
+    builtin_manifest,
+    builtin_record,
+    load_record,
+)
+from .synthetic import MAX_SYNTHETIC_SAMPLES, kanai_tajimi_envelope, synthetic_record  # noqa: F401

@@ -3,7 +3,6 @@ controller grid (model-spec 4.4)."""
 
 import dataclasses
 import math
-from typing import Optional
 
 import numpy as np
 
@@ -42,7 +41,7 @@ class GroundMotion:
     name: str
     t: np.ndarray
     accel: np.ndarray
-    source: Optional[str] = None
+    source: str | None = None
 
     def __post_init__(self):
         t = np.array(self.t, dtype=np.float64)
@@ -135,7 +134,7 @@ def rate_and_padding(fs, pad_s):
     return fs, pad_s
 
 
-def resample(gm: GroundMotion, fs: float, duration_s: Optional[float] = None, pad_s: float = 0.0) -> np.ndarray:
+def resample(gm: GroundMotion, fs: float, duration_s: float | None = None, pad_s: float = 0.0) -> np.ndarray:
     """The record linearly interpolated onto ``t_k = k / fs`` (model-spec 4.4), zeros appended.
 
     Parameters

@@ -4,19 +4,18 @@ import csv
 import math
 import re
 from pathlib import Path
-from typing import Optional
 
 import numpy as np
 
 from ..errors import InputFileError
+from .motion import SUPPORTED_FORMATS, G, GroundMotion
 
-from .motion import G, SUPPORTED_FORMATS, GroundMotion
 # ----------------------------------------------------------------------------------------------
 # readers
 # ----------------------------------------------------------------------------------------------
 
 
-def read_record(path, variable: Optional[str] = None) -> GroundMotion:
+def read_record(path, variable: str | None = None) -> GroundMotion:
     """Read a record, choosing the reader by the file's extension (case-insensitive).
 
     Parameters
@@ -131,7 +130,7 @@ def read_csv_record(path) -> GroundMotion:
     return GroundMotion(path.stem, np.asarray(times), np.asarray(values), str(path))
 
 
-def read_mat_record(path, variable: Optional[str] = None) -> GroundMotion:
+def read_mat_record(path, variable: str | None = None) -> GroundMotion:
     """Read a MATLAB record: one 2 x N double array, row 1 time [s], row 2 acceleration [m/s^2].
 
     Parameters

@@ -7,20 +7,25 @@ import hashlib
 import json
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Literal, Optional, Union
+from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import (BaseModel, Discriminator, Field, StrictInt, Tag, computed_field, field_validator,
-                      model_validator)
+from pydantic import BaseModel, Discriminator, Field, StrictInt, Tag, computed_field, field_validator, model_validator
 
 from ..errors import ConfigError, InputFileError
 from ..model_base import STRICT_MODEL
-
+from .analytic import (
+    DEFAULT_RATE_HZ,
+    MAX_ANALYTIC_DURATION_S,
+    MAX_ANALYTIC_FREQUENCY_HZ,
+    chirp_acceleration,
+    grid_times,
+    sine_acceleration,
+)
 from .motion import SUPPORTED_FORMATS, GroundMotion
 from .readers import read_csv_record, read_record
 from .synthetic import MAX_SYNTHETIC_SAMPLES, _too_many_samples, synthetic_record
-from .analytic import (DEFAULT_RATE_HZ, MAX_ANALYTIC_DURATION_S, MAX_ANALYTIC_FREQUENCY_HZ, chirp_acceleration,
-                       grid_times, sine_acceleration)
+
 # ----------------------------------------------------------------------------------------------
 # config models
 # ----------------------------------------------------------------------------------------------
@@ -36,8 +41,8 @@ class FileRecordSpec(_Frozen):
 
     type: Literal["file"]
     path: str = Field(min_length=1, description="record file; format by extension")
-    variable: Optional[str] = Field(None, description="MATLAB variable (.mat only; default: the only one)")
-    name: Optional[str] = Field(None, description="label (default: the file's stem)")
+    variable: str | None = Field(None, description="MATLAB variable (.mat only; default: the only one)")
+    name: str | None = Field(None, description="label (default: the file's stem)")
 
     @field_validator("variable")
     @classmethod
@@ -60,7 +65,7 @@ class SyntheticRecordSpec(_Frozen):
     omega_g: float = Field(15.6, gt=0, le=1.0e6, description="ground filter frequency [rad/s]")
     zeta_g: float = Field(0.6, gt=0, le=1.0e3, description="ground filter damping ratio [-]")
     envelope: tuple[float, float, float] = Field((2.0, 10.0, 0.3), description="(t1 [s], t2 [s], c [1/s])")
-    name: Optional[str] = Field(None, description="label (default: synthetic-<seed>)")
+    name: str | None = Field(None, description="label (default: synthetic-<seed>)")
 
     @field_validator("dt")
     @classmethod
@@ -100,7 +105,7 @@ class _AnalyticRecordSpec(_Frozen):
     def describe(self) -> str:
         raise NotImplementedError
 
-    def sample(self, fs: float, name: Optional[str] = None) -> GroundMotion:
+    def sample(self, fs: float, name: str | None = None) -> GroundMotion:
         """The record at t_k = k / fs for k = 0 .. floor(duration_s fs) (the count a resampled
         record of that length has), as a :class:`GroundMotion` on that grid.
 
@@ -127,10 +132,10 @@ class ChirpRecordSpec(_AnalyticRecordSpec):
     f0_hz: float = Field(ge=0, **_FREQUENCY, description="frequency at t = 0 [Hz] (0: the benchmark's main script)")
     f1_hz: float = Field(gt=0, **_FREQUENCY, description="frequency at target_time_s [Hz]")
     duration_s: float = Field(**_DURATION, description="record length [s]")
-    target_time_s: Optional[float] = Field(None, gt=0, description="time the frequency is f1_hz [s] (default: "
+    target_time_s: float | None = Field(None, gt=0, description="time the frequency is f1_hz [s] (default: "
                                                                    "duration_s); the sweep keeps its rate after it")
     amplitude_m_s2: float = Field(1.0, gt=0, description="amplitude A [m/s^2] (before the study's scaling)")
-    name: Optional[str] = Field(None, description="label (default: chirp-<f0>-<f1>Hz)")
+    name: str | None = Field(None, description="label (default: chirp-<f0>-<f1>Hz)")
 
     @property
     def target_s(self) -> float:
@@ -168,7 +173,7 @@ class SineRecordSpec(_AnalyticRecordSpec):
     frequency_hz: float = Field(gt=0, **_FREQUENCY, description="frequency f [Hz]")
     amplitude_m_s2: float = Field(gt=0, description="amplitude A [m/s^2] (before the study's scaling)")
     duration_s: float = Field(**_DURATION, description="record length [s]")
-    name: Optional[str] = Field(None, description="label (default: sine-<f>Hz)")
+    name: str | None = Field(None, description="label (default: sine-<f>Hz)")
 
     def at(self, t):
         return sine_acceleration(t, self.frequency_hz, self.amplitude_m_s2)
@@ -226,20 +231,20 @@ def _builtin_entry(name) -> dict:
     return builtin_manifest()[name]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def builtin_data(name: str) -> bytes:
     """The bytes of a built-in record's data file (as shipped)."""
     return (_builtin_dir() / _builtin_entry(name)["file"]).read_bytes()
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def builtin_digest(name: str) -> str:
     """sha256 (16 hex digits) of a built-in record's data file: part of every run's parameters, the
     same digest ``type: file`` records get (so the same bytes give the same digest either way)."""
     return hashlib.sha256(builtin_data(name)).hexdigest()[:16]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _builtin_record(name: str) -> GroundMotion:
     entry = _builtin_entry(name)
     with resources.as_file(_builtin_dir() / entry["file"]) as path:
@@ -264,7 +269,7 @@ class BuiltinRecordSpec(_Frozen):
 
     builtin: str = Field(description="built-in record: " + ", ".join(BUILTIN_RECORDS),
                          json_schema_extra={"enum": list(BUILTIN_RECORDS)})
-    name: Optional[str] = Field(None, description="label (default: the built-in name)")
+    name: str | None = Field(None, description="label (default: the built-in name)")
 
     @field_validator("builtin")
     @classmethod
@@ -302,15 +307,13 @@ RECORD_FORMS = ("{type: file, path: ...}, {type: synthetic, seed: ...}, {type: c
                 "{builtin: NAME}")
 
 RecordSpec = Annotated[
-    Union[Annotated[FileRecordSpec, Tag("file")], Annotated[SyntheticRecordSpec, Tag("synthetic")],
-          Annotated[ChirpRecordSpec, Tag("chirp")], Annotated[SineRecordSpec, Tag("sine")],
-          Annotated[BuiltinRecordSpec, Tag(BUILTIN_TAG)]],
+    Annotated[FileRecordSpec, Tag("file")] | Annotated[SyntheticRecordSpec, Tag("synthetic")] | Annotated[ChirpRecordSpec, Tag("chirp")] | Annotated[SineRecordSpec, Tag("sine")] | Annotated[BuiltinRecordSpec, Tag(BUILTIN_TAG)],
     Discriminator(_record_kind, custom_error_type="record_form",
                   custom_error_message=f"expected a record: {RECORD_FORMS}"),
 ]
 
 
-def load_record(spec, base_dir=Path("."), name: Optional[str] = None, fs: Optional[float] = None) -> GroundMotion:
+def load_record(spec, base_dir=Path("."), name: str | None = None, fs: float | None = None) -> GroundMotion:
     """The :class:`GroundMotion` a :data:`RecordSpec` describes.
 
     Parameters

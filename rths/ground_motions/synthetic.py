@@ -1,12 +1,11 @@
 """Synthetic records: Kanai-Tajimi filtered white noise under an envelope, seeded."""
 
 import math
-from typing import Optional
 
 import numpy as np
 
-
 from .motion import G, GroundMotion
+
 # ----------------------------------------------------------------------------------------------
 # synthetic records
 # ----------------------------------------------------------------------------------------------
@@ -38,7 +37,7 @@ def synthetic_record(
     zeta_g: float = 0.6,
     envelope=(2.0, 10.0, 0.3),
     g: float = G,
-    name: Optional[str] = None,
+    name: str | None = None,
 ) -> GroundMotion:
     """Kanai-Tajimi filtered white noise with an amplitude envelope, scaled to ``pga_g``.
 

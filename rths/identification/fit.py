@@ -4,7 +4,6 @@ sampled input, Levenberg-Marquardt on log-coefficients), started from and checke
 frequency-response estimate."""
 
 from dataclasses import dataclass, field
-from typing import Optional
 
 import numpy as np
 from scipy import signal as sps
@@ -80,8 +79,8 @@ class ModelFit:
     denominator: list
     fit_pct: float
     rel_std_err: list
-    frf_numerator: Optional[list]
-    frf_denominator: Optional[list]
+    frf_numerator: list | None
+    frf_denominator: list | None
     nfev: int
     status: str = "ok"
     message: str = ""

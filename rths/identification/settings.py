@@ -1,7 +1,7 @@
 """The identification study's settings (model-spec 5): the chirp, the input mode, the orders,
 the delay test, the error-model and KF-ADC settings, or a measured file instead of the plant."""
 
-from typing import Literal, Optional
+from typing import Literal
 
 from pydantic import BaseModel, Field, model_validator
 
@@ -44,7 +44,7 @@ class IdentificationSettings(_Frozen):
         "continuous", description="continuous: the chirp evaluated inside the sub-steps; held: ZOH samples"
     )
     orders: list[Literal[1, 2, 3, 4]] = Field(default_factory=lambda: [1, 2, 3, 4], min_length=1)
-    frf_band_hz: Optional[tuple[float, float]] = Field(
+    frf_band_hz: tuple[float, float] | None = Field(
         None, description="band of the frequency-response fit; default the chirp's [f0, f1]"
     )
     nperseg: int = Field(8192, ge=64, description="Welch segment length of the spectra")
@@ -56,7 +56,7 @@ class IdentificationSettings(_Frozen):
     delay_test: DelayTest = DelayTest()
     error_model: ErrorModelSettings = ErrorModelSettings()
     kfadc: KfAdcSettings = KfAdcSettings()
-    data: Optional[MeasuredInput] = Field(
+    data: MeasuredInput | None = Field(
         None, description="identify from a measured file (command in, measured displacement out) instead of "
                           "the simulated plant; signal and input are then unused (rths.measured.identify)")
 

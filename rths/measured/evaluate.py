@@ -23,10 +23,10 @@ import numpy as np
 from pydantic import BaseModel, Field, field_validator
 
 from ..errors import InputFileError
-from ..model_base import STRICT_MODEL
 from ..indicators import IndicatorSettings, Window
-from .files import DataSpec, MeasuredRecord, read_measured
+from ..model_base import STRICT_MODEL
 from ..results.layout import HISTORIES_FOLDER
+from .files import DataSpec, MeasuredRecord, read_measured
 
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
 PROFILE_AXIS = "indicators.profile"
@@ -85,8 +85,7 @@ def _labels(paths):
 
 def record_indicators(rec: MeasuredRecord, settings: IndicatorSettings) -> dict:
     """J1-J3, ATE and (with floors) J4.. of one record."""
-    from ..indicators import tracking_indicators
-    from ..indicators import global_indicators
+    from ..indicators import global_indicators, tracking_indicators
 
     try:
         row = tracking_indicators(rec.signals["desired"], rec.signals["measured"], rec.fs, settings)
@@ -112,9 +111,9 @@ def read_all(files, cfg: EvaluateConfig):
 def evaluate_files(files, cfg: EvaluateConfig, out_dir="results", source="command line"):
     """Evaluate every file, write ``DIR/<study>/``; returns the indicator table (pandas)."""
     from .. import __version__
-    from ..study.expand import run_id_of, run_identity
     from ..results.io import atomic_write_bytes, atomic_write_parquet
     from ..results.tables import results_table, write_tables
+    from ..study.expand import run_id_of, run_identity
 
     if not files:
         raise InputFileError("FILE", "no files given")

@@ -42,16 +42,25 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal, Optional, Union
+from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, Field, field_validator
 
 from ..errors import InputFileError
 from ..model_base import STRICT_MODEL
-from .formats import (FORCE_UNITS, LENGTH_UNITS, ROLE_PATTERN, SYNONYMS, TIME_UNITS, _FLOOR, _unit_token, normalise, split_unit)
-from .tables import (RawTable, file_digest, read_table, text_column)
-
+from .formats import (
+    _FLOOR,
+    FORCE_UNITS,
+    LENGTH_UNITS,
+    ROLE_PATTERN,
+    SYNONYMS,
+    TIME_UNITS,
+    _unit_token,
+    normalise,
+    split_unit,
+)
+from .tables import RawTable, file_digest, read_table, text_column
 
 
 class DataSpec(BaseModel):
@@ -59,13 +68,13 @@ class DataSpec(BaseModel):
 
     model_config = STRICT_MODEL
 
-    columns: dict[str, Union[str, int]] = Field(
+    columns: dict[str, str | int] = Field(
         default_factory=dict, description="role -> column name (or 1-based number); unmapped roles are detected")
     units: Literal["auto", "m", "mm"] = Field("auto", description="displacement unit")
     force_units: Literal["auto", "N", "kN"] = "auto"
     time_units: Literal["auto", "s", "ms"] = "auto"
-    sample_rate_hz: Optional[float] = Field(None, gt=0, description="sample rate of the file [Hz]")
-    resample_hz: Optional[float] = Field(None, gt=0, description="resample every column to this rate [Hz]")
+    sample_rate_hz: float | None = Field(None, gt=0, description="sample rate of the file [Hz]")
+    resample_hz: float | None = Field(None, gt=0, description="resample every column to this rate [Hz]")
     gaps: Literal["refuse", "interpolate"] = "refuse"
     max_gap_samples: int = Field(10, ge=1, description="longest gap that `gaps: interpolate` fills")
     lengths: Literal["refuse", "trim"] = "refuse"
@@ -91,7 +100,7 @@ class MeasuredInput(DataSpec):
     """A measured file and how to read it (``identification: {data: {path: ..., ...}}``)."""
 
     path: str = Field(description="the file, relative to the config's folder")
-    input_delay: Union[Literal["none", "auto"], int] = Field(
+    input_delay: Literal["none", "auto"] | int = Field(
         "none", description="identification: pure input delay in samples removed before the fits "
                             "(auto: estimated; none: absorbed by the models, as the paper's)")
 

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import re
 
-
-
 TEXT_EXTENSIONS = (".csv", ".txt", ".dat", ".tsv", ".asc", ".lvm", ".text")
 MAT_EXTENSIONS = (".mat",)
 PARQUET_EXTENSIONS = (".parquet", ".pq")

@@ -20,8 +20,8 @@ def segment_length(n, nperseg):
 def xcorr_delay(u, y, fs, max_lag_ms=50.0):
     """(J1 ms, refined ms): the lag of ``y`` behind ``u`` maximising sum_k u_k y_{k+h} (paper
     eq. 21, as J1), and its parabolic refinement through the lagged products at h-1, h, h+1."""
-    from ..indicators import delay_samples
     from ..blocks.kernels.correlation import lag_products
+    from ..indicators import delay_samples
 
     u = np.ascontiguousarray(u, dtype=np.float64)
     y = np.ascontiguousarray(y, dtype=np.float64)

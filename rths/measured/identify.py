@@ -61,8 +61,14 @@ def frf_delay(f, H, coh, band, fs, order, max_nk):
 
 def identify_measured(settings, base_dir=None):
     """(data, fits, frf, summary) from ``settings.data``, as :func:`rths.identification.identify`."""
-    from ..identification import (USABLE, IdentificationData, error_model_x0, fit_nominal_models,
-                                  frequency_response, kfadc_theta0)
+    from ..identification import (
+        USABLE,
+        IdentificationData,
+        error_model_x0,
+        fit_nominal_models,
+        frequency_response,
+        kfadc_theta0,
+    )
     from ..signals import resolve
 
     spec = settings.data

@@ -8,14 +8,21 @@ import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Optional
 
 import numpy as np
 
 from ..errors import InputFileError
-from .formats import (FORMATS, MAT_EXTENSIONS, PARQUET_EXTENSIONS, TEXT_EXTENSIONS, _COMMENT, _INF, _NAN_TOKENS, _NUMBER, _unit_token)
-
-
+from .formats import (
+    _COMMENT,
+    _INF,
+    _NAN_TOKENS,
+    _NUMBER,
+    FORMATS,
+    MAT_EXTENSIONS,
+    PARQUET_EXTENSIONS,
+    TEXT_EXTENSIONS,
+    _unit_token,
+)
 
 # ----------------------------------------------------------------------------------------------
 # raw tables
@@ -29,12 +36,12 @@ class RawTable:
     kind: str  # "text", "mat" or "parquet"
     names: list
     columns: list  # per column: (values float64 with NaN for missing, or None when not numeric)
-    lines: Optional[np.ndarray] = None  # text: the line number of every row
-    names_line: Optional[int] = None
-    unit_row: Optional[list] = None  # units line of a text file, one entry per column
+    lines: np.ndarray | None = None  # text: the line number of every row
+    names_line: int | None = None
+    unit_row: list | None = None  # units line of a text file, one entry per column
     header: list = field(default_factory=list)  # [(line, text)] of the header block
-    meta_fs: Optional[tuple] = None  # (fs [Hz], line or None, what said it)
-    meta_units: Optional[tuple] = None  # (displacement unit, line or None)
+    meta_fs: tuple | None = None  # (fs [Hz], line or None, what said it)
+    meta_units: tuple | None = None  # (displacement unit, line or None)
     problems: dict = field(default_factory=dict)  # column index -> (line, message): first bad cell
     n_rows: int = 0
 
@@ -44,7 +51,7 @@ class RawTable:
             return f"line {int(self.lines[row])}"
         return f"{'sample' if self.kind == 'mat' else 'row'} {row + 1}"
 
-    def line_of(self, row: int) -> Optional[int]:
+    def line_of(self, row: int) -> int | None:
         return int(self.lines[row]) if self.lines is not None and 0 <= row < len(self.lines) else None
 
 

@@ -25,7 +25,6 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Optional, Tuple
 
 import numpy as np
 from pydantic import BaseModel, Field
@@ -73,11 +72,11 @@ class ReplayConfig(BaseModel):
     description: str = ""
     data: DataSpec = DataSpec()
     plant: PlantParams = PlantParams()
-    substeps: Optional[int] = Field(None, ge=1, le=4096, description="RK4 sub-steps per sample of the file "
+    substeps: int | None = Field(None, ge=1, le=4096, description="RK4 sub-steps per sample of the file "
                                                                      "(default: a step of at most 1/2048 s)")
     nperseg: int = Field(8192, ge=64, description="Welch segment length of the frequency responses (shorter "
                                                   "where the record holds fewer than 8 segments)")
-    frf_band_hz: Optional[Tuple[float, float]] = Field(None, description="band of the FRF error (default: all "
+    frf_band_hz: tuple[float, float] | None = Field(None, description="band of the FRF error (default: all "
                                                                          "coherent frequencies)")
     max_lag_ms: float = Field(50.0, gt=0, description="delay search range [ms]")
     figures: bool = True

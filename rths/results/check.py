@@ -59,7 +59,6 @@ import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Optional
 
 from ..columns import MEASUREMENT_COLUMNS
 from .layout import INDICATORS_FILE
@@ -120,11 +119,11 @@ class RunOutcome:
 
     study: str
     kind: str  # PASS, TOLERANCE, NAN, STATUS, CHANGED, NEW, MISSING
-    run_id: Optional[str]  # the results' id (None: missing)
-    baseline_run_id: Optional[str]  # the baseline's id (None: new)
+    run_id: str | None  # the results' id (None: missing)
+    baseline_run_id: str | None  # the baseline's id (None: new)
     case: dict  # identifying columns (signal, controller, record, pga_g, sweep axes ...)
-    status: Optional[str] = None
-    baseline_status: Optional[str] = None
+    status: str | None = None
+    baseline_status: str | None = None
     sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ
     columns: list = field(default_factory=list)  # [ColumnOutcome]
     details: list = field(default_factory=list)  # [str]: parameter differences, messages
@@ -138,7 +137,7 @@ class RunOutcome:
         return [c for c in self.columns if not c.passed]
 
     @property
-    def worst(self) -> Optional[ColumnOutcome]:
+    def worst(self) -> ColumnOutcome | None:
         cols = self.failed_columns or [c for c in self.columns if c.deviation > 0]
         return max(cols, key=lambda c: c.ratio) if cols else None
 
@@ -187,7 +186,7 @@ class CheckReport:
     def by_kind(self, kind):
         return [r for r in self.runs if r.kind == kind]
 
-    def offenders(self, limit: Optional[int] = MAX_OFFENDERS):
+    def offenders(self, limit: int | None = MAX_OFFENDERS):
         """Failed runs, worst first (structural failures, then deviation / tolerance)."""
         order = sorted(((i, r) for i, r in enumerate(self.runs) if not r.passed),
                        key=lambda ir: (-ir[1].score, _RANK[ir[1].kind], ir[0]))
@@ -207,7 +206,7 @@ class _Study:
     name: str
     folder: Path
     df: object  # pandas DataFrame
-    meta_fs: Optional[float]
+    meta_fs: float | None
     _params: dict = field(default_factory=dict)
 
     def params(self, run_id):
@@ -383,7 +382,7 @@ def compare_values(column, baseline, result, rtol, atol) -> ColumnOutcome:
     return ColumnOutcome(column, b, v, rtol, atol, dev, ratio, "ok" if ratio <= 1 + SLACK else TOLERANCE)
 
 
-def _sample_rate(rid, res: Optional[_Study], bid, base: Optional[_Study]):
+def _sample_rate(rid, res: _Study | None, bid, base: _Study | None):
     for study, run_id in ((res, rid), (base, bid)):
         if study is not None and run_id is not None:
             p = study.params(run_id)
@@ -413,7 +412,7 @@ def _pair_studies(r_mode, r_map, b_mode, b_map):
     return [(n, r_map.get(n), b_map.get(n)) for n in names]
 
 
-def _compare_study(name, res: Optional[_Study], base: Optional[_Study], rtol, atol, tol, notes):
+def _compare_study(name, res: _Study | None, base: _Study | None, rtol, atol, tol, notes):
     rdf = res.df if res is not None else None
     bdf = base.df if base is not None else None
     cols_r = list(rdf.columns) if rdf is not None else []

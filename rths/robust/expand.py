@@ -9,7 +9,7 @@ from pydantic import ValidationError
 from ..errors import ConfigError
 from ..study.expand import expand_runs
 from ..study.locations import _validation_issues
-from ..study.schema import StudyConfig, Study, plain_raw
+from ..study.schema import Study, StudyConfig, plain_raw
 from ..study.user_blocks import _resolve_blocks
 
 

@@ -16,9 +16,8 @@ decomposition of an infinite output does not exist.
 
 import numpy as np
 
-from .sampling import _problem, _require_salib, sample_seed, saltelli_group  # noqa: F401
-
 from ..results.layout import SENSITIVITY_FILE
+from .sampling import _problem, _require_salib, saltelli_group, sample_seed  # noqa: F401
 
 
 def sobol_indices(problem: dict, y, resamples: int = 100, level: float = 0.95, seed: int = 0) -> dict:

@@ -4,7 +4,7 @@ parameters) and ``sensitivity:`` (Sobol indices of an indicator to the plant par
 Kept light (pydantic only): the config schema imports it.
 """
 
-from typing import Literal, Optional, Union
+from typing import Literal
 
 from pydantic import BaseModel, Field, StrictBool, model_validator
 
@@ -29,8 +29,8 @@ class ObjectiveSpec(BaseModel):
     model_config = STRICT_MODEL
     indicator: str = Field("j2_nrms_pct", pattern=INDICATOR_PATTERN, description="an indicator column")
     statistic: Literal["mean", "quantile", "max"] = "mean"
-    q: Optional[float] = Field(None, gt=0, lt=1, description="the quantile (statistic: quantile)")
-    failure: Union[Literal["inf"], FailurePenalty] = Field("inf", description="inf, or {penalty: VALUE}")
+    q: float | None = Field(None, gt=0, lt=1, description="the quantile (statistic: quantile)")
+    failure: Literal["inf"] | FailurePenalty = Field("inf", description="inf, or {penalty: VALUE}")
     bootstrap: int = Field(1000, ge=10, le=100_000, description="bootstrap resamples of the plant samples "
                                                                   "for the objective's interval")
     level: float = Field(0.95, gt=0, lt=1, description="confidence level of the interval")
@@ -56,10 +56,10 @@ class ParamRange(BaseModel):
     """A tuned parameter: ``{low, high}`` (``log: true`` searches log(value)) or ``{choices: [...]}``."""
 
     model_config = STRICT_MODEL
-    low: Optional[float] = None
-    high: Optional[float] = None
+    low: float | None = None
+    high: float | None = None
     log: StrictBool = False
-    choices: Optional[list[Union[int, float, str]]] = Field(None, min_length=1)
+    choices: list[int | float | str] | None = Field(None, min_length=1)
 
     @model_validator(mode="after")
     def _form(self):
@@ -97,7 +97,7 @@ class OptimiserSpec(BaseModel):
     name: Literal["optuna-tpe", "cma", "differential_evolution"] = "optuna-tpe"
     trials: int = Field(ge=1, le=100_000, description="evaluations (each a set of runs)")
     seed: int = Field(0, ge=0, le=2**32 - 1, description="the optimiser's seed")
-    popsize: Optional[int] = Field(None, ge=2, le=10_000, description="cma, differential_evolution: population "
+    popsize: int | None = Field(None, ge=2, le=10_000, description="cma, differential_evolution: population "
                                                                        "size (default: the library's)")
     startup_trials: int = Field(10, ge=1, le=10_000, description="optuna-tpe: random trials before TPE")
 
@@ -119,9 +119,9 @@ class SobolRange(BaseModel):
     ``centre * (1 -/+ rel)`` (centre: the configured value)."""
 
     model_config = STRICT_MODEL
-    low: Optional[float] = None
-    high: Optional[float] = None
-    rel: Optional[float] = Field(None, gt=0, lt=1)
+    low: float | None = None
+    high: float | None = None
+    rel: float | None = Field(None, gt=0, lt=1)
 
     @model_validator(mode="after")
     def _form(self):
@@ -149,7 +149,7 @@ class SensitivitySpec(BaseModel):
     samples: int = Field(ge=2, le=65_536, description="N, base samples (a power of 2); runs per case and "
                                                         "controller: N (D + 2), D parameters")
     indicator: str = Field("j2_nrms_pct", pattern=INDICATOR_PATTERN)
-    failure: Union[Literal["inf"], FailurePenalty] = Field(
+    failure: Literal["inf"] | FailurePenalty = Field(
         "inf", description="a failed run: inf (the indices are then not computed) or {penalty: VALUE}")
     resamples: int = Field(100, ge=10, le=10_000, description="bootstrap resamples of the intervals")
     level: float = Field(0.95, gt=0, lt=1)

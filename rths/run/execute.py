@@ -5,28 +5,26 @@ Kept light (no pandas; pyarrow only to write histories) so that worker processes
 
 import json
 import os
-from functools import lru_cache
 import traceback
+from functools import cache, lru_cache
 from pathlib import Path
 from time import perf_counter
 
 import numpy as np
 from pydantic import TypeAdapter
 
+from ..columns import INDICATOR_COLUMNS, MEASUREMENT_COLUMNS, TRUE_COLUMNS  # noqa: F401
 from ..controllers import ControllerSpec
 from ..ground_motions import RecordSpec
-from ..indicators import IndicatorSettings, tracking_indicators
+from ..indicators import IndicatorSettings, global_indicator_names, global_indicators, tracking_indicators
 from ..plant import PlantParams
+from ..results.io import atomic_write_parquet
 from ..sensors import SensorSpec
 from ..signals import SignalSpec
 from ..simulate import prepare_tracking
-from ..indicators import global_indicator_names, global_indicators
-
-from ..columns import INDICATOR_COLUMNS, MEASUREMENT_COLUMNS, TRUE_COLUMNS  # noqa: F401
-from ..results.io import atomic_write_parquet
 
 
-@lru_cache(maxsize=None)
+@cache
 def _adapter(spec):
     """The validator of a run's section, built when a run first needs it (each costs ms)."""
     return TypeAdapter(spec)
@@ -129,7 +127,7 @@ def _vrths_case(vrths_json, fs, base_dir, plant_json, substeps):
 def _new_row(run):
     row = {"run_id": run["run_id"], "study": run["study"], "signal": run["signal"],
            "controller": run["controller"], "status": "ok", "message": "", "fail_time_s": np.nan}
-    row.update({k: np.nan for k in INDICATOR_COLUMNS})
+    row.update(dict.fromkeys(INDICATOR_COLUMNS, np.nan))
     row.update(run.get("columns", {}))
     return row
 
@@ -148,9 +146,9 @@ def _finish_row(run, row, res, histories_dir):
     settings = IndicatorSettings.model_validate(p["indicators"])
     vrths = hasattr(res, "ns_floors")
     if vrths:
-        row.update({k: np.nan for k in global_indicator_names(res.ref_floors.shape[1], settings.profile)})
+        row.update(dict.fromkeys(global_indicator_names(res.ref_floors.shape[1], settings.profile), np.nan))
     if res.x_true is not None:
-        row.update({col: np.nan for col in TRUE_COLUMNS.values()})
+        row.update(dict.fromkeys(TRUE_COLUMNS.values(), np.nan))
     if res.status != "ok":
         row.update(status=res.status, message=res.reason, fail_time_s=res.fail_time_s)
         if res.capacity_limit == res.capacity_limit:  # a capacity status: the limit and the value that reached it

@@ -68,7 +68,8 @@ def run_dask(todo, base_dir, histories_dir, scheduler=None, local_workers=None):
     the others (Dask reschedules them). Record files must be at the same paths on the workers.
     """
     try:
-        from dask.distributed import Client, LocalCluster, as_completed as dask_completed
+        from dask.distributed import Client, LocalCluster
+        from dask.distributed import as_completed as dask_completed
     except ImportError as exc:  # an optional dependency
         raise RuntimeError("the dask executor needs dask[distributed]: pip install 'rths[dask]'") from exc
     cluster = None

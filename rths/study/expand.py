@@ -18,7 +18,6 @@ from .schema import StudyConfig
 from .sweep import NOT_CONFIG_KEYS, SEED_KEY, group_points
 from .user_blocks import _resolve_blocks
 
-
 MAX_RUNS = 1_000_000
 
 

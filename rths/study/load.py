@@ -11,8 +11,15 @@ from pydantic import ValidationError
 from ..errors import ConfigError, RthsError
 from .checks import _check_signal_files, _check_sweep_targets
 from .expand import expand_runs, identify_issues
-from .locations import (INTERNAL_ERROR, _issue_order, _line_of, _validation_issues, _where, catch_all_enabled,
-                        did_you_mean)
+from .locations import (
+    INTERNAL_ERROR,
+    _issue_order,
+    _line_of,
+    _validation_issues,
+    _where,
+    catch_all_enabled,
+    did_you_mean,
+)
 from .raw import _deep_merge, _fill_controller_types, _set_override
 from .refs import _RefContext, _resolve_identified
 from .schema import KINDS, RUN_KINDS, Study, plain_raw
@@ -93,7 +100,7 @@ def load_studies(path, overrides: list[str] = (), out_dir=None, only=None, studi
         return _load_studies(path, overrides, out_dir, only, studies, cuts, notes, verb)
     except (ConfigError, RthsError):
         raise
-    except Exception as exc:  # noqa: BLE001 - a bug of ours; the user still gets the file and a message
+    except Exception as exc:
         if not catch_all_enabled():
             raise
         raise ConfigError([(str(path), _internal_error(exc))]) from None
@@ -154,7 +161,7 @@ def _load_studies(path, overrides, out_dir, only, studies, cuts, notes, verb):
             issues += exc.issues
         except RthsError as exc:  # rths's own error about a file the study reads: it names that file
             issues.append((source, str(exc)))
-        except Exception as exc:  # noqa: BLE001 - a bug of ours; the other studies are still checked
+        except Exception as exc:
             if not catch_all_enabled():
                 raise
             issues.append((source + (f" (study {names[i]})" if multi and names[i] else ""), _internal_error(exc)))

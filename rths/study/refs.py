@@ -9,7 +9,6 @@ from ..signals import resolve
 from .locations import _line_of, _where, did_you_mean
 from .sweep import SweepError, sweep_groups
 
-
 IDENTIFIED_VECTORS = {"kf": "x0_kf", "ls": "x0_ls"}
 
 

@@ -8,7 +8,7 @@ optional ``sweep`` of dotted keys multiplies them (cartesian product).
 import math
 import sys
 from pathlib import Path
-from typing import Annotated, Any, Literal, Optional, Union
+from typing import Annotated, Any, Literal, Optional
 
 from pydantic import BaseModel, Discriminator, Field, Tag, field_validator, model_validator
 
@@ -26,7 +26,6 @@ from ..structures import StructureSpec
 from .dotted import DottedKeyError, _list_index
 from .sweep import SweepError, perturbation_group, sweep_groups
 
-
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
 
 
@@ -36,12 +35,12 @@ class Distribution(BaseModel):
 
     model_config = STRICT_MODEL
     dist: Literal["normal", "uniform"]
-    mean: Optional[float] = None
-    std: Optional[float] = Field(None, ge=0)
-    rel_std: Optional[float] = Field(None, ge=0, description="std as a fraction of the centre")
-    low: Optional[float] = None
-    high: Optional[float] = None
-    rel: Optional[float] = Field(None, ge=0, description="uniform on centre * (1 -/+ rel)")
+    mean: float | None = None
+    std: float | None = Field(None, ge=0)
+    rel_std: float | None = Field(None, ge=0, description="std as a fraction of the centre")
+    low: float | None = None
+    high: float | None = None
+    rel: float | None = Field(None, ge=0, description="uniform on centre * (1 -/+ rel)")
 
     @model_validator(mode="after")
     def _complete(self):
@@ -109,7 +108,7 @@ class SelectSpec(BaseModel):
 
     model_config = STRICT_MODEL
     minimize: str = Field(pattern=INDICATOR_PATTERN, description="an indicator column")
-    controller: Optional[str] = Field(None, description="only this controller's runs")
+    controller: str | None = Field(None, description="only this controller's runs")
 
 
 class ComparisonSpec(BaseModel):
@@ -119,7 +118,7 @@ class ComparisonSpec(BaseModel):
     bootstrap intervals over the samples."""
 
     model_config = STRICT_MODEL
-    indicators: Optional[list[str]] = Field(
+    indicators: list[str] | None = Field(
         None, min_length=1, description="indicator columns (default: j2_nrms_pct, j3_peak_pct and, in vRTHS, "
                                         "j4_nrms_floor1_pct and the floor-1 peak: j7_peak_floor1_pct, "
                                         "j5_peak_floor1_pct in the silva2020 profile)")
@@ -166,7 +165,7 @@ class _RunStudy(BaseModel):
     )
     select: Optional["SelectSpec"] = Field(None, description="after the runs, pick the sweep point minimising a metric")
     seed: int = Field(0, ge=0, description="study seed: every random draw of the study derives from it")
-    perturb: Optional[PerturbSpec] = None
+    perturb: PerturbSpec | None = None
     comparison: ComparisonSpec = Field(ComparisonSpec(), description="the paired summary of a perturbed study")
     sensors: list[SensorSpec] = Field(
         default_factory=list, description="sensor / converter blocks between plant and controller, after "
@@ -283,8 +282,8 @@ class ScalingSpec(BaseModel):
     """``{pga_g: [...]}`` (scale each record to these PGAs) or ``{factor: [...]}``."""
 
     model_config = STRICT_MODEL
-    pga_g: Optional[list[float]] = Field(None, min_length=1, description="target PGAs [g]")
-    factor: Optional[list[float]] = Field(None, min_length=1, description="scale factors [-]")
+    pga_g: list[float] | None = Field(None, min_length=1, description="target PGAs [g]")
+    factor: list[float] | None = Field(None, min_length=1, description="scale factors [-]")
 
     def model_post_init(self, _):
         if (self.pga_g is None) == (self.factor is None):
@@ -326,17 +325,13 @@ class VrthsSettings(BaseModel):
     pad_s: float = Field(0.0, ge=0, description="seconds of zero ground motion appended (free vibration); with "
                                                 "the benchmark's partition, default: the protocol's (published 0, "
                                                 "rths 10)")
-    duration_s: Optional[float] = Field(None, gt=0, description="part of each record used (default: all)")
-    partition: Optional[Annotated[
-        Union[Annotated[Literal["silva2020"], Tag(PARTITION_SHORTHAND)], Annotated[PartitionSpec, Tag(PARTITION_MAPPING)]],
-        Discriminator(_partition_form, custom_error_type="partition_form",
-                      custom_error_message="expected silva2020 or {type: silva2020, specimen, force_delay_ticks, m_e, "
-                                           "k_e, zeta_e}")]] = Field(
+    duration_s: float | None = Field(None, gt=0, description="part of each record used (default: all)")
+    partition: Annotated[Annotated[Literal["silva2020"], Tag(PARTITION_SHORTHAND)] | Annotated[PartitionSpec, Tag(PARTITION_MAPPING)], Discriminator(_partition_form, custom_error_type="partition_form", custom_error_message="expected silva2020 or {type: silva2020, specimen, force_delay_ticks, m_e, " "k_e, zeta_e}")] | None = Field(
         None, description="silva2020 (or {type: silva2020, specimen, force_delay_ticks, m_e, k_e, zeta_e}): the RTHS "
                           "benchmark's partition (NS = structure - specimen at DOF 1, the reference the whole linear "
                           "structure); default: the seed paper's (the MR damper in the plant between the ground and "
                           "floor 1)")
-    protocol: Optional[Literal["published", "rths"]] = Field(
+    protocol: Literal["published", "rths"] | None = Field(
         None, description="with the benchmark's partition: published (default), the benchmark as its code runs it "
                           "(NS from each trial's drawn specimen, the force one sample late, no padding, both sensors' "
                           "noise from one sequence); rths, rths's earlier choices (NS from the nominal specimen, the "
@@ -401,7 +396,7 @@ class StudyConfig(_RunStudy):
 
     kind: Literal["tracking"] = "tracking"
     signals: dict[str, SignalSpec] = Field(default_factory=dict)
-    vrths: Optional[VrthsSettings] = None
+    vrths: VrthsSettings | None = None
 
     @field_validator("signals")
     @classmethod

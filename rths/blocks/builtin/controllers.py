@@ -10,8 +10,18 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ...controllers import (REGRESSOR_AHEAD, REGRESSOR_CAUSAL, AemAcController, ImController, KfAdcController,
-                            NoneController, PeController, ProposedController, build_controller, n_params)
+from ...controllers import (
+    REGRESSOR_AHEAD,
+    REGRESSOR_CAUSAL,
+    AemAcController,
+    ImController,
+    KfAdcController,
+    NoneController,
+    PeController,
+    ProposedController,
+    build_controller,
+    n_params,
+)
 from ..kernels.aem_lanes import WORK_ROWS, aem_tick_lanes, generated_step, work_layout
 from ..kernels.controllers import _fill_regressor, ss_advance, ss_output
 from ..kernels.inverse_model import im_apply
@@ -135,7 +145,7 @@ def _aem_setup(params, ctx):
                     a.dff, a.r, a.da, a.dfb, a.xhat_hist, np.zeros(_work_rows(len(a.xhat), len(a.z), len(a.im_w))))
 
 
-@functools.lru_cache(maxsize=None)  # every run's set-up asks: the sizes repeat
+@functools.cache  # every run's set-up asks: the sizes repeat
 def _work_rows(q, n, taps):
     # either kernel's: one size for both regressor modes, so that they share a lane call
     return max(WORK_ROWS, work_layout(q, n, taps, causal=True)[1])

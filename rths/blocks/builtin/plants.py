@@ -9,9 +9,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ...plant import PlantConsts, PlantParams, plant_consts
 from ..kernels.frame import bouc_wen_advance
 from ..kernels.plant import LANE_WORK, damper_force, plant_tick, plant_tick_lanes
-from ...plant import PlantConsts, PlantParams, plant_consts
 from ..protocol import PlantBlock
 
 

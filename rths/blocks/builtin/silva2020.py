@@ -10,9 +10,17 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..kernels.silva2020 import (FULL_BLOCK, LANE_WORK, Silva2020Consts, silva2020_block_step, silva2020_lanes_start,
-                                 silva2020_tick, silva2020_tick_lanes, specimen_force)
 from ...plant import PlantParams
+from ..kernels.silva2020 import (
+    FULL_BLOCK,
+    LANE_WORK,
+    Silva2020Consts,
+    silva2020_block_step,
+    silva2020_lanes_start,
+    silva2020_tick,
+    silva2020_tick_lanes,
+    specimen_force,
+)
 from ..protocol import PlantBlock
 
 

@@ -6,8 +6,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..kernels.frame import frame_step
 from ...blocks.status import STATUS_BOUND, STATUS_NONFINITE
+from ..kernels.frame import frame_step
 from ..protocol import BlockParams, SubstructureBlock
 
 

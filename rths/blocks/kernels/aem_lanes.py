@@ -362,7 +362,7 @@ def step_source(q: int, n: int, taps: int, causal: bool, ring: bool = False) -> 
     return "\n".join(out)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def generated_step(q: int, n: int, taps: int, causal: bool, ring: bool = False):
     """(module name, path) of :func:`step_source`'s module for these sizes, written once into
     the kernel cache folder (whose name holds a digest of this file: never stale)."""

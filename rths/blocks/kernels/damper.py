@@ -8,7 +8,6 @@ integration of dE/dx = C - beta |E|^n - gamma sgn(dx) |E|^(n-1) E up to the RK4 
 """
 
 from . import njit
-
 from .frame import bouc_wen_advance
 
 

@@ -12,11 +12,10 @@ the NS the force measured on the physical substructure), so the step is explicit
 """
 
 import numpy as np
-from . import njit
-
-from .plant import bouc_wen_rate, damper_force
 
 from ..status import STATUS_BOUND, STATUS_NONFINITE, STATUS_OK
+from . import njit
+from .plant import bouc_wen_rate, damper_force
 
 
 @njit(cache=True, inline="always")

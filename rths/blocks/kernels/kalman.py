@@ -6,6 +6,7 @@ regressor ``h``.
 """
 
 import numpy as np
+
 from . import njit
 
 

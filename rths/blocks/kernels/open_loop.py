@@ -10,10 +10,10 @@ controller (:func:`rths.identification.run_identification_test`), for any plant 
 """
 
 import numpy as np
-from . import njit
 
-from .plant import damper_force, rk4_substep
 from ..status import STATUS_NONFINITE, STATUS_OK, STATUS_STROKE
+from . import njit
+from .plant import damper_force, rk4_substep
 
 
 @njit(cache=True)

@@ -14,6 +14,7 @@ with ``n_sub`` fixed RK4 sub-steps. ``P`` is a :class:`rths.plant.PlantConsts`.
 """
 
 import numpy as np
+
 from ...plant import PlantConsts
 from . import njit
 from .lanes import LANE_BLOCK, block_in, block_out, lane_work
