@@ -83,9 +83,11 @@ def example_summary(name: str) -> dict:
 
     text = example_path(name).read_text(encoding="utf-8")
     data = yaml.safe_load(text) or {}
-    entries = data.get("studies") if isinstance(data.get("studies"), list) else [data]
-    defaults = data.get("defaults") if isinstance(data.get("defaults"), dict) else {}
-    studies = [(e.get("study"), e.get("kind", defaults.get("kind", "tracking"))) for e in entries if isinstance(e, dict)]
+    listed, shared = data.get("studies"), data.get("defaults")
+    entries = listed if isinstance(listed, list) else [data]
+    defaults = shared if isinstance(shared, dict) else {}
+    studies = [(e.get("study"), e.get("kind", defaults.get("kind", "tracking")))
+               for e in entries if isinstance(e, dict)]
     desc = data.get("description")
     if not desc and len(entries) == 1 and isinstance(entries[0], dict):
         desc = entries[0].get("description")

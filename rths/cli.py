@@ -11,12 +11,22 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from . import __version__
+from .commands import cache as _cache
+from .commands import check as _check
+from .commands import examples as _examples
+from .commands import measured as _measured
+from .commands import plots as _plots
+from .commands import records as _records
+from .commands import report as _report
+from .commands import schema as _schema
+from .commands import tune as _tune
 from .commands.loading import check_out as _check_out
 from .commands.loading import load as _load
 from .commands.output import DataOutput, check_format
 from .commands.output import console as wide_console
 from .errors import RthsError
 from .results.layout import SELECTION_FILE
+from .status import RunStatus
 
 _AS_COMMAND = False  # set by main(): the process is the ``rths`` command (rths.run.engine)
 
@@ -90,7 +100,8 @@ def run(
     fresh: Annotated[bool, typer.Option("--fresh", help="recompute every run, whatever is stored")] = False,
     capacity_ok: Annotated[bool, typer.Option(
         "--capacity-ok", help="runs that ended at the actuator's capacity (force_capacity, stroke_capacity, "
-                              "velocity_capacity) do not make the exit code 1 (they are counted all the same)")] = False,
+                              "velocity_capacity) do not make the exit code 1 (they are counted all the "
+                              "same)")] = False,
     format_: Annotated[str, typer.Option(
         "--format", help="table (rich, default) | csv | json: the indicator table's rows on stdout, every "
                          "row and digit; progress, summaries and the last lines on stderr")] = "table",
@@ -196,7 +207,7 @@ def _run_one(study, out, jobs, quiet, exec_opts=None, data=None):
 
             outcome = run_study(study, out, jobs, progress, **exec_opts)
     df, counts = outcome.table, outcome.counts
-    failed = df[df["status"] != "ok"]
+    failed = df[df["status"] != RunStatus.OK]
     axes = study.config.axes
     if data is not None:
         data.add(_shown(df, axes))
@@ -293,10 +304,14 @@ def _print_identification(study, out, fits, summary, console):
         if f.message:
             console.print(f"order {f.order}: {f.status}: {f.message}", markup=False, highlight=False)
     s = summary
-    vec = lambda v: "-" if v is None else "[" + ", ".join(f"{x:.4g}" for x in v) + "]"  # noqa: E731
+
+    def vec(v):
+        return "-" if v is None else "[" + ", ".join(f"{x:.4g}" for x in v) + "]"
+
     if "input_delay_samples" in s:  # measured data
         console.print(f"input delay removed before the fits: {s['input_delay_samples']} samples "
-                      f"({s['input_delay_ms']:.2f} ms, {s['input_delay_estimate']}); record J1 {s['delay_xcorr_ms']:.2f} ms "
+                      f"({s['input_delay_ms']:.2f} ms, {s['input_delay_estimate']}); "
+                      f"record J1 {s['delay_xcorr_ms']:.2f} ms "
                       f"(refined {s['delay_xcorr_refined_ms']:.2f} ms); fits at {s['fit_sample_rate_hz']:g} Hz"
                       + ("" if s["fit_sample_rate_hz"] == study.config.sample_rate_hz else
                          f" (not the study's {study.config.sample_rate_hz:g} Hz: x0 and theta0 are per sample of "
@@ -387,11 +402,12 @@ def _validate_one(config, study):
         typer.echo(f"{config}: sensitivity study {c.study!r}: Sobol indices of {sv.indicator} to "
                    f"{len(sv.params)} parameters, {sv.samples} base samples x {len(sv.params) + 2} = "
                    f"{sv.samples * (len(sv.params) + 2)} points per case and controller")
+    sweep = (" x sweep " + " x ".join("(" + ", ".join(keys) + f")[{len(rows)}]" for keys, rows in sweep_groups(c.sweep))
+             if c.sweep else "")
     typer.echo(f"{config}: study {c.study!r} is valid: {len(study.runs)} runs "
                   + ("(with placeholders for earlier studies' results) " if study.deferred else "")
                   + f"(({' + '.join(cases)}) x {len(c.controllers)} controllers"
-                  + (f" x sweep {' x '.join('(' + ', '.join(keys) + f')[{len(rows)}]' for keys, rows in sweep_groups(c.sweep))}"
-                     if c.sweep else "")
+                  + sweep
                   + (f" x perturbation[{c.perturb.samples + int(c.perturb.include_nominal)}"
                      + (" trials: the nominal + " + f"{c.perturb.samples} draws]" if c.perturb.include_nominal else "]")
                      if c.perturb is not None else "")
@@ -413,16 +429,6 @@ def version():
 
 
 # commands that live in their own modules
-from .commands import cache as _cache  # noqa: E402
-from .commands import check as _check  # noqa: E402
-from .commands import examples as _examples  # noqa: E402
-from .commands import measured as _measured  # noqa: E402
-from .commands import plots as _plots  # noqa: E402
-from .commands import records as _records  # noqa: E402
-from .commands import report as _report  # noqa: E402
-from .commands import schema as _schema  # noqa: E402
-from .commands import tune as _tune  # noqa: E402
-
 for _module in (_plots, _report, _check, _measured, _examples, _records, _schema, _tune, _cache):
     _module.register(app)
 

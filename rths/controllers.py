@@ -37,7 +37,7 @@ class ImController(_Frozen):
 
 
 class AemAcController(ImController):
-    type: Literal["aem_ac"]
+    type: Literal["aem_ac"]  # type: ignore[assignment]  # pydantic: each subclass its own discriminator tag
     q: int = Field(4, ge=2, le=5, description="additive-error FIR parameter count")
     x0: list[float] | Literal["paper_eq24"] | None = Field(
         None, description="initial estimate (length q); default zeros; paper_eq24 is eq. 24's vector (q = 4)"
@@ -71,7 +71,7 @@ class AemAcController(ImController):
 
 
 class ProposedController(AemAcController):
-    type: Literal["proposed"]
+    type: Literal["proposed"]  # type: ignore[assignment]  # pydantic: each subclass its own discriminator tag
     kp: float = Field(2.0, description="proportional gain K_p [-]")
     ki: float = Field(1.0, description="integral gain K_I (1/s for integral 'dt', per tick for 'raw')")
     integral: Literal["dt", "raw"] = Field(
@@ -221,7 +221,8 @@ class LeadPiController(_Frozen):
 
 
 ControllerSpec = Annotated[
-    NoneController | ImController | AemAcController | ProposedController | PeController | KfAdcController | AtsController | LeadPiController | UserBlockSpec,
+    NoneController | ImController | AemAcController | ProposedController | PeController | KfAdcController
+    | AtsController | LeadPiController | UserBlockSpec,
     Field(discriminator="type"),
 ]
 

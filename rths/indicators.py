@@ -166,12 +166,12 @@ def global_indicator_names(n_floors, profile: str = "seed"):
     names = []
     if profile == "silva2020":
         names = ["j4_nrms_floor1_pct", "j5_peak_floor1_pct"]
-        names += [f"j{4 + l}_nrms_floor{l}_pct" for l in range(2, n_floors + 1)]
-        names += [f"j{3 + n_floors + l}_peak_floor{l}_pct" for l in range(2, n_floors + 1)]
+        names += [f"j{4 + fl}_nrms_floor{fl}_pct" for fl in range(2, n_floors + 1)]
+        names += [f"j{3 + n_floors + fl}_peak_floor{fl}_pct" for fl in range(2, n_floors + 1)]
         return names
-    for l in range(1, n_floors + 1):
-        jn, jp = (3 + l, 6 + l) if l <= 3 else (2 * l + 2, 2 * l + 3)
-        names += [f"j{jn}_nrms_floor{l}_pct", f"j{jp}_peak_floor{l}_pct"]
+    for fl in range(1, n_floors + 1):
+        jn, jp = (3 + fl, 6 + fl) if fl <= 3 else (2 * fl + 2, 2 * fl + 3)
+        names += [f"j{jn}_nrms_floor{fl}_pct", f"j{jp}_peak_floor{fl}_pct"]
     return names
 
 
@@ -209,11 +209,11 @@ def global_indicators(ref_floors, ns_floors, fs, settings, dm=None):
     if measured and dm is None:
         raise ValueError("indicators.floor1: measured needs the measured displacement (dm), found none")
     values = {}
-    for l in range(1, n + 1):
-        r = R[:, l - 1]
-        x = np.asarray(dm, float)[sl] if (l == 1 and measured) else Nn[:, l - 1]
+    for fl in range(1, n + 1):
+        r = R[:, fl - 1]
+        x = np.asarray(dm, float)[sl] if (fl == 1 and measured) else Nn[:, fl - 1]
         e = r - x
-        values[l] = (float(_nrms(e, r, settings.profile)), float(_peak(e, r)))
+        values[fl] = (float(_nrms(e, r, settings.profile)), float(_peak(e, r)))
     names = global_indicator_names(n, settings.profile)
     out = {}
     for name in names:

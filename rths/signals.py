@@ -14,6 +14,7 @@ from pydantic import BaseModel, Field, model_validator
 from .errors import InputFileError
 from .ground_motions import RecordSpec
 from .model_base import STRICT_MODEL
+from .status import RunStatus
 from .structures import StructureSpec
 
 
@@ -109,7 +110,7 @@ class ReferenceResponseSignal(_Frozen):
         ag, gm = prepare_ground_motion(self.record, base_dir, fs, None, pga_g=self.pga_g, pad_s=self.pad_s,
                                        duration_s=self.duration_s)
         ref = simulate_reference(build_structure(self.structure), ag, fs, plant or PlantParams(), self.integrator)
-        if ref.status != "ok":
+        if ref.status != RunStatus.OK:
             raise RuntimeError(f"the reference structure {ref.status} at t = {ref.fail_time_s:.3f} s ({ref.reason})")
         return np.ascontiguousarray(ref.floors[:, self.floor - 1])
 
@@ -147,8 +148,10 @@ def read_displacement_csv(path: Path):
     except OSError as exc:
         raise InputFileError(path, f"cannot read the file ({exc.strerror or exc})") from None
     if "\x00" in text:
-        raise InputFileError(path, "a NUL character; expected a CSV text file", text[: text.index("\x00")].count("\n") + 1)
-    times, values = [], []
+        raise InputFileError(path, "a NUL character; expected a CSV text file",
+                             text[: text.index("\x00")].count("\n") + 1)
+    times: list[float] = []
+    values: list[float] = []
     try:
         for lineno, row in enumerate(csv.reader(text.splitlines()), start=1):
             if not row or all(not c.strip() for c in row):

@@ -11,11 +11,11 @@ import numpy as np
 from .blocks.builtin import BUILTIN
 from .blocks.compose import Composition
 from .blocks.protocol import Context
-from .blocks.run import STATUS_REASONS, STATUS_WORDS, run_composition
-from .blocks.status import STATUS_OK
+from .blocks.run import run_composition
 from .blocks.user import block_of
 from .controllers import ControllerSpec, NoneController
 from .plant import PlantParams
+from .status import REASONS, RUN_STATUS, LoopStatus, RunStatus
 
 
 def error_limit(plant: PlantParams) -> float:
@@ -81,7 +81,7 @@ class TrackingResult:
     da: np.ndarray
     dfb: np.ndarray
     xhat: np.ndarray
-    status: str = "ok"
+    status: str = RunStatus.OK.value  # a RunStatus's value
     reason: str = ""
     fail_time_s: float = float("nan")
     kernel_s: float = 0.0
@@ -113,14 +113,16 @@ def result_fields(loop, fs):
     fixed = {k: hist.pop(k, np.zeros(n)) for k in FIXED_HISTORIES}
     xhat = hist.pop("xhat", np.zeros((n, 0)))
     culprit = loop.user_culprit()
-    reason = STATUS_REASONS[loop.status] + (f" ({culprit})" if culprit else "")
+    reason = REASONS[loop.status] + (f" ({culprit})" if culprit else "")
     if loop.capacity_value == loop.capacity_value:  # a capacity status: the limit and the value in the reason too
         reason += f": {loop.capacity_value:.6g} at t = {n / fs:.6g} s (limit {loop.capacity_limit:.6g})"
-    return dict(fs=fs, d=loop.d[:n], dc=loop.dc[:n], dm=loop.dm[:n], force=loop.force[:n], dff=fixed["dff_m"],
-                da=fixed["da_m"], dfb=fixed["dfb_m"], xhat=xhat, status=STATUS_WORDS[loop.status], reason=reason,
-                fail_time_s=float("nan") if loop.status == STATUS_OK else n / fs, kernel_s=loop.kernel_s,
-                histories=hist, capacity_limit=loop.capacity_limit, capacity_value=loop.capacity_value,
-                x_true=None if loop.x_true is None else loop.x_true[:n])
+    return {"fs": fs, "d": loop.d[:n], "dc": loop.dc[:n], "dm": loop.dm[:n], "force": loop.force[:n],
+            "dff": fixed["dff_m"], "da": fixed["da_m"], "dfb": fixed["dfb_m"], "xhat": xhat,
+            "status": RUN_STATUS[loop.status].value, "reason": reason,
+            "fail_time_s": float("nan") if loop.status == LoopStatus.OK else n / fs,
+            "kernel_s": loop.kernel_s, "histories": hist, "capacity_limit": loop.capacity_limit,
+            "capacity_value": loop.capacity_value,
+            "x_true": None if loop.x_true is None else loop.x_true[:n]}
 
 
 @dataclass

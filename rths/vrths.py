@@ -14,20 +14,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .blocks.kernels import frame as KF
-from .blocks.status import STATUS_OK
 from .controllers import ControllerSpec, NoneController
 from .ground_motions import ANALYTIC_RECORD_SPECS, load_record, on_grid, resample, scale_by, scale_to_pga
 from .plant import PlantParams, plant_consts
-from .simulate import (
-    STATUS_REASONS,
-    STATUS_WORDS,
-    TrackingResult,
-    block_histories,
-    capacity_limits,
-    compose,
-    error_limit,
-    result_fields,
-)
+from .simulate import TrackingResult, block_histories, capacity_limits, compose, error_limit, result_fields
+from .status import REASONS, RUN_STATUS, LoopStatus, RunStatus
 from .structures import ShearFrame, state_space
 
 INTEGRATORS = ("cdm", "zoh")
@@ -94,7 +85,7 @@ def frame_recursion(frame: ShearFrame, fs: float, integrator: str = "cdm", ag0: 
 class ReferenceResult:
     floors: np.ndarray  # (N, n) floor displacements [m]
     force: np.ndarray  # (N,) damper force [N]
-    status: str = "ok"
+    status: str = RunStatus.OK.value  # a RunStatus's value
     reason: str = ""
     fail_time_s: float = float("nan")
 
@@ -111,8 +102,8 @@ def simulate_reference(frame: ShearFrame, ag, fs: float, plant: PlantParams = Pl
     force = np.full(N, np.nan)
     status, k = KF.run_reference(ag, float(fs), int(substeps), plant_consts(plant), rec.vel_index, float(bound),
                                  rec.Phi, rec.Psi, rec.ga, rec.gf, y, y_prev, np.zeros_like(y), floors, force)
-    fail = float("nan") if status == STATUS_OK else k / fs
-    return ReferenceResult(floors[:k], force[:k], STATUS_WORDS[status], STATUS_REASONS[status], fail)
+    fail = float("nan") if status == LoopStatus.OK else k / fs
+    return ReferenceResult(floors[:k], force[:k], RUN_STATUS[status].value, REASONS[status], fail)
 
 
 @dataclass
@@ -179,9 +170,9 @@ def prepare_vrths(frame: ShearFrame, ag, fs: float, controller: ControllerSpec =
     def finish(loop):
         fields = result_fields(loop, fs)
         ns_floors = block_histories(block, loop.states[-1], loop.k_stop)["ns_floor"]
-        if reference.status != "ok" and not fields["fail_time_s"] <= reference.fail_time_s:
+        if reference.status != RunStatus.OK and not fields["fail_time_s"] <= reference.fail_time_s:
             # J4.. compare with the reference: a reference that diverged first ends the run too
-            fields.update(status="diverged", reason=f"the reference structure: {reference.reason}",
+            fields.update(status=RunStatus.DIVERGED.value, reason=f"the reference structure: {reference.reason}",
                           fail_time_s=reference.fail_time_s, capacity_limit=float("nan"), capacity_value=float("nan"))
         return VrthsResult(**fields, ns_floors=ns_floors, ref_floors=reference.floors, ref_force=reference.force)
 

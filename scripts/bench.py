@@ -138,7 +138,7 @@ def run_vrths_kernel(ag, rec, spec, plant, P):
 def child_cold(dm_path):
     """Cold compile (the parent points NUMBA_CACHE_DIR at an empty folder); d^m saved to ``dm_path``."""
     t0 = time.perf_counter()
-    import rths.blocks.builtin  # noqa: F401
+    import rths.blocks.builtin  # noqa: F401 - imported to time the cold import and compile
     t_import = time.perf_counter() - t0
     d, spec, plant, P = make_case()
     t_first, *_ = run_kernel(d, spec, plant, P)
@@ -291,9 +291,11 @@ def sweep_benchmark(runs=SWEEP_RUNS, duration_s=20.0):
 
 
 def print_sweep(sw):
-    print(f"sweep: {sw['runs']} runs of a {sw['duration_s']:g} s chirp, proposed controller (runner around the kernels)")
+    print(f"sweep: {sw['runs']} runs of a {sw['duration_s']:g} s chirp, proposed controller "
+          "(runner around the kernels)")
     rows = [
-        ("serial wall time", f"{sw['serial_wall_s']:.2f} s", f"{1e3 * sw['serial_wall_s'] / sw['runs']:.2f} ms per run"),
+        ("serial wall time", f"{sw['serial_wall_s']:.2f} s",
+         f"{1e3 * sw['serial_wall_s'] / sw['runs']:.2f} ms per run"),
         ("efficiency (kernels / wall)", f"{sw['efficiency']:.3f}",
          f"target >= 0.9; kernels = closed loop {sw['kernel_s']:.2f} s + J1 lag search "
          f"{sw['kernels_incl_indicators_s'] - sw['kernel_s']:.2f} s"),
@@ -358,7 +360,8 @@ def _time_ensemble(prepared, spec, plant, c_consts, chunk, repeats):
 def ensemble_benchmark(runs=ENSEMBLE_RUNS, duration_s=ENSEMBLE_S, chunk=64, repeats=3):
     """Throughput of ``runs`` perturbed runs (the ``proposed`` controller on the servo plant, moving
     mass and damper current drawn per run, a 20 s chirp) in ensemble mode (batches of ``chunk``
-    runs, as the runner sends them; ``rths.blocks.ensemble.LANES`` lanes a call) against the single-run loop and the single-run C yardstick, per core (one process);
+    runs, as the runner sends them; ``rths.blocks.ensemble.LANES`` lanes a call) against the
+    single-run loop and the single-run C yardstick, per core (one process);
     best of ``repeats`` each, interleaved. Every lane's d^m must equal its single run's."""
     from rths.blocks.ensemble import LANES
     from rths.controllers import ProposedController
@@ -406,7 +409,8 @@ def ensemble_benchmark_silva2020(runs=ENSEMBLE_RUNS, duration_s=ENSEMBLE_S, chun
 
     d = ChirpSignal(type="chirp", f0_hz=0.1, f1_hz=10.0, amplitude_m=5e-3, duration_s=duration_s).generate(FS)
     rng = np.random.default_rng(2020)
-    spec = ProposedController(type="proposed", nominal={"numerator": [2.7e6], "denominator": [1.0, 275.0, 6.8e4, 2.7e6]})
+    spec = ProposedController(type="proposed",
+                              nominal={"numerator": [2.7e6], "denominator": [1.0, 275.0, 6.8e4, 2.7e6]})
     plants = [PlantParams(model="silva2020", silva2020={
         "b1": float(rng.normal(425, 3.3)), "b2": float(rng.normal(9.9976e4, 3.3e3)),
         "a3": float(rng.normal(3.3, 1.3)), "k_e": float(rng.normal(1.19e6, 5e4))}) for _ in range(runs)]

@@ -42,7 +42,8 @@ def main():
     sel = df[(df["benchmark_case"] == args.case) & (df["record"] == args.record)]
     n_trials = sel["trial"].nunique()
 
-    print(f"### case {args.case}, {args.record}, {n_trials} trials, profile {args.profile}: mean ± std over the ok trials\n")
+    print(f"### case {args.case}, {args.record}, {n_trials} trials, profile {args.profile}: "
+          "mean ± std over the ok trials\n")
     print("| controller | ok | " + " | ".join(c.split("_")[0].upper() for c in cols) + " |")
     print("|---|---|" + "---|" * len(cols))
     means = {}
@@ -65,7 +66,8 @@ def main():
     print(f"\n### statuses per controller: every case, record and trial ({df['benchmark_case'].nunique()} x "
           f"{df['record'].nunique()} x {df['trial'].nunique()} runs each)\n")
     statuses = sorted(df["status"].unique(), key=lambda s: (s != "ok", s))
-    print("| controller | " + " | ".join(statuses) + " | first capacity time [s]: median (min) | force at it [N]: median |")
+    print("| controller | " + " | ".join(statuses)
+          + " | first capacity time [s]: median (min) | force at it [N]: median |")
     print("|---|" + "---|" * (len(statuses) + 2))
     for ctrl in order:
         g = df[df["controller"] == ctrl]
@@ -81,7 +83,8 @@ def main():
     for name, col in (("J2 (tracking)", "j2_nrms_pct"), ("J4 (floor 1 against the reference)", "j4_nrms_floor1_pct")):
         best = sorted(ranked, key=lambda c: means[c][1][col])
         print(f"- by {name}: " + ", ".join(f"`{c}` {fmt(means[c][1][col])}" for c in best)
-              + ("; then, most trials not ok: " + ", ".join(f"`{c}` ({means[c][0]:.0%} ok)" for c in rest) if rest else ""))
+              + ("; then, most trials not ok: " + ", ".join(f"`{c}` ({means[c][0]:.0%} ok)" for c in rest)
+                 if rest else ""))
     ranks = pd.DataFrame({c: means[c][1] for c in ranked}).T[cols].rank(axis=0).mean(axis=1).sort_values()
     print("- by the mean rank over J1-J9: " + ", ".join(f"`{c}` {v:.1f}" for c, v in ranks.items())
           + ("; then " + ", ".join(f"`{c}`" for c in rest) if rest else ""))

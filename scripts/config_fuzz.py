@@ -26,7 +26,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
-import config_mutants  # noqa: E402
+import config_mutants  # noqa: E402 - tests/ is on sys.path from the line above
 
 
 def main(argv=None):

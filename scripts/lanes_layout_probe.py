@@ -28,7 +28,9 @@ from rths.blocks.kernels.kalman import kf_update
 
 @njit(cache=False)
 def per_lane(N, M, d, dmeas, w, An, Bn, Cn, z, zn, xhat, P, h, Ph, S, R, kp, ki, dc, dff, r, da, dfb, xh):
-    q = xhat.shape[1]; n = z.shape[1]; nw = w.shape[1]
+    q = xhat.shape[1]
+    n = z.shape[1]
+    nw = w.shape[1]
     for k in range(N):
         for m in range(M):
             acc = 0.0
@@ -80,8 +82,12 @@ def _taps(w, seq, k, out):
 @njit(cache=False, error_model="numpy")
 def lane_innermost(N, d, dmeas, w, An, Bn, Cn, z, zn, xhat, P, h, Ph, S, R, kp, ki, dc, dff, r, da, dfb, xh):
     # every array lane-innermost: (..., 8); the histories tick-major (N, 8)
-    q = xhat.shape[0]; n = z.shape[0]
-    s = np.empty(8); innov = np.empty(8); y = np.empty(8); c = np.empty(8)
+    q = xhat.shape[0]
+    n = z.shape[0]
+    s = np.empty(8)
+    innov = np.empty(8)
+    y = np.empty(8)
+    c = np.empty(8)
     for k in range(N):
         _taps(w, d, k, dff)
         for m in range(8):
@@ -115,7 +121,8 @@ def lane_innermost(N, d, dmeas, w, An, Bn, Cn, z, zn, xhat, P, h, Ph, S, R, kp, 
             for m in range(8):
                 h[j, m] = dc[k - j, m] if k - j >= 0 else 0.0
         for m in range(8):
-            s[m] = R[m]; innov[m] = dmeas[k, m] - y[m]
+            s[m] = R[m]
+            innov[m] = dmeas[k, m] - y[m]
         for i in range(q):
             for m in range(8):
                 Ph[i, m] = 0.0
@@ -170,37 +177,54 @@ def main():
     rng = np.random.default_rng(1)
     d = np.ascontiguousarray(0.005 * np.sin(np.arange(N)[None, :] * 2 * np.pi * 2 / 1024 + rng.uniform(0, 1, (M, 1))))
     dmeas = np.ascontiguousarray(np.roll(d, 10, axis=1) * 0.98)
-    w = rng.normal(size=(M, nw)); An = np.tile(np.array([[0.9, -0.1], [0.01, 1.0]]), (M, 1, 1)); Bn = np.tile([0.01, 0.0], (M, 1)); Cn = np.tile([0.0, 1.0], (M, 1))
+    w = rng.normal(size=(M, nw))
+    An = np.tile(np.array([[0.9, -0.1], [0.01, 1.0]]), (M, 1, 1))
+    Bn = np.tile([0.01, 0.0], (M, 1))
+    Cn = np.tile([0.0, 1.0], (M, 1))
+
     def fresh_aos():
-        return dict(z=np.zeros((M, n)), zn=np.zeros((M, n)), xhat=np.zeros((M, q)), P=np.tile(np.eye(q), (M, 1, 1)), h=np.zeros((M, q)),
-                    Ph=np.zeros((M, q)), S=np.zeros(M), R=np.full(M, 1e-4), kp=np.full(M, 2.0), ki=np.full(M, 1.0),
-                    dc=np.zeros((M, N)), dff=np.zeros((M, N)), r=np.zeros((M, N)), da=np.zeros((M, N)), dfb=np.zeros((M, N)), xh=np.zeros((M, N, q)))
+        return {"z": np.zeros((M, n)), "zn": np.zeros((M, n)), "xhat": np.zeros((M, q)),
+                "P": np.tile(np.eye(q), (M, 1, 1)), "h": np.zeros((M, q)), "Ph": np.zeros((M, q)), "S": np.zeros(M),
+                "R": np.full(M, 1e-4), "kp": np.full(M, 2.0), "ki": np.full(M, 1.0), "dc": np.zeros((M, N)),
+                "dff": np.zeros((M, N)), "r": np.zeros((M, N)), "da": np.zeros((M, N)), "dfb": np.zeros((M, N)),
+                "xh": np.zeros((M, N, q))}
+
     def to_soa(a):
         out = {}
         for k, v in a.items():
-            if v.ndim == 1: out[k] = v.copy()
-            elif k in ("dc", "dff", "r", "da", "dfb"): out[k] = np.ascontiguousarray(v.T)
-            elif k == "xh": out[k] = np.ascontiguousarray(np.transpose(v, (1, 2, 0)))
-            else: out[k] = np.ascontiguousarray(np.moveaxis(v, 0, -1))
+            if v.ndim == 1:
+                out[k] = v.copy()
+            elif k in ("dc", "dff", "r", "da", "dfb"):
+                out[k] = np.ascontiguousarray(v.T)
+            elif k == "xh":
+                out[k] = np.ascontiguousarray(np.transpose(v, (1, 2, 0)))
+            else:
+                out[k] = np.ascontiguousarray(np.moveaxis(v, 0, -1))
         return out
+
     from rths.blocks.kernels.aem_lanes import work_layout
 
     generated = _generated(q, n, nw)
-    for rep in range(args.repeats):
-        A = fresh_aos(); t0 = time.perf_counter()
-        per_lane(N, M, d, dmeas, w, An, Bn, Cn, A["z"], A["zn"], A["xhat"], A["P"], A["h"], A["Ph"], A["S"], A["R"], A["kp"], A["ki"], A["dc"], A["dff"], A["r"], A["da"], A["dfb"], A["xh"])
-        ta = time.perf_counter() - t0
-        B = to_soa(fresh_aos()); dT, dmT = np.ascontiguousarray(d.T), np.ascontiguousarray(dmeas.T)
-        wT, AnT, BnT, CnT = np.ascontiguousarray(w.T), np.ascontiguousarray(np.moveaxis(An, 0, -1)), np.ascontiguousarray(Bn.T), np.ascontiguousarray(Cn.T)
+    for _ in range(args.repeats):
+        A = fresh_aos()
         t0 = time.perf_counter()
-        lane_innermost(N, dT, dmT, wT, AnT, BnT, CnT, B["z"], B["zn"], B["xhat"], B["P"], B["h"], B["Ph"], B["S"], B["R"], B["kp"], B["ki"], B["dc"], B["dff"], B["r"], B["da"], B["dfb"], B["xh"])
+        per_lane(N, M, d, dmeas, w, An, Bn, Cn, A["z"], A["zn"], A["xhat"], A["P"], A["h"], A["Ph"], A["S"], A["R"],
+                 A["kp"], A["ki"], A["dc"], A["dff"], A["r"], A["da"], A["dfb"], A["xh"])
+        ta = time.perf_counter() - t0
+        B = to_soa(fresh_aos())
+        dT, dmT = np.ascontiguousarray(d.T), np.ascontiguousarray(dmeas.T)
+        wT, AnT = np.ascontiguousarray(w.T), np.ascontiguousarray(np.moveaxis(An, 0, -1))
+        BnT, CnT = np.ascontiguousarray(Bn.T), np.ascontiguousarray(Cn.T)
+        t0 = time.perf_counter()
+        lane_innermost(N, dT, dmT, wT, AnT, BnT, CnT, B["z"], B["zn"], B["xhat"], B["P"], B["h"], B["Ph"], B["S"],
+                       B["R"], B["kp"], B["ki"], B["dc"], B["dff"], B["r"], B["da"], B["dfb"], B["xh"])
         tb = time.perf_counter() - t0
         same = np.array_equal(A["dc"], B["dc"].T) and np.array_equal(A["xh"], np.transpose(B["xh"], (2, 0, 1)))
         C = to_soa(fresh_aos())  # the AemState fields, stacked lane-innermost as an ensemble stacks them
         lanes = np.ones(M, np.int64)
-        fields = (wT, lanes, lanes * q, C["R"], lanes * 0, lanes, C["kp"], C["ki"], np.full(M, 1.0 / 1024.0), AnT, BnT, CnT,
-                  C["z"], C["zn"], C["xhat"], C["P"], C["h"], C["Ph"], C["S"].reshape(1, M), C["dc"], C["dff"], C["r"],
-                  C["da"], C["dfb"], C["xh"], np.zeros((work_layout(q, n, nw, True)[1], M)))
+        fields = (wT, lanes, lanes * q, C["R"], lanes * 0, lanes, C["kp"], C["ki"], np.full(M, 1.0 / 1024.0), AnT, BnT,
+                  CnT, C["z"], C["zn"], C["xhat"], C["P"], C["h"], C["Ph"], C["S"].reshape(1, M), C["dc"], C["dff"],
+                  C["r"], C["da"], C["dfb"], C["xh"], np.zeros((work_layout(q, n, nw, True)[1], M)))
         t0 = time.perf_counter()
         generated(N, dT, dmT, np.zeros(M), np.ones(M, np.bool_), np.zeros(M), *fields)
         tc = time.perf_counter() - t0

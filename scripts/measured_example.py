@@ -19,16 +19,16 @@ from pathlib import Path
 
 import numpy as np
 
+from rths.controllers import ProposedController
+from rths.measured.validation import replay
+from rths.plant import ActuatorParams, DamperParams, PlantParams, SensorNoise
+from rths.signals import ChirpSignal
+from rths.simulate import simulate_tracking
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
-from measured_files import damper_rig, write_text  # noqa: E402
-
-from rths.controllers import ProposedController  # noqa: E402
-from rths.measured.validation import replay  # noqa: E402
-from rths.plant import ActuatorParams, DamperParams, PlantParams, SensorNoise  # noqa: E402
-from rths.signals import ChirpSignal  # noqa: E402
-from rths.simulate import simulate_tracking  # noqa: E402
+from measured_files import damper_rig, write_text  # noqa: E402 - tests/ is on sys.path from the line above
 
 FS = 1000.0
 SUBSTEPS = 3

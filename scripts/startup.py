@@ -56,12 +56,17 @@ def main():
         numba_env = dict(env, RTHS_JIT="1")
         rths = _rths()
         counter = iter(range(10**6))
+
+        def run_command():  # a fresh output folder each time
+            return [*rths, "run", str(cfg), "--out", str(tmp / f"o{next(counter)}")]
+
         commands = {
-            "import numpy, scipy, pandas, pyarrow": (lambda: [sys.executable, "-c", "import numpy, scipy, pandas, pyarrow"], env),
+            "import numpy, scipy, pandas, pyarrow": (
+                lambda: [sys.executable, "-c", "import numpy, scipy, pandas, pyarrow"], env),
             "rths --help": (lambda: [*rths, "--help"], env),
             "rths validate": (lambda: [*rths, "validate", str(cfg)], env),
-            "rths run (auto: plain Python)": (lambda: [*rths, "run", str(cfg), "--out", str(tmp / f"o{next(counter)}")], env),
-            "rths run, RTHS_JIT=1 (numba)": (lambda: [*rths, "run", str(cfg), "--out", str(tmp / f"o{next(counter)}")], numba_env),
+            "rths run (auto: plain Python)": (run_command, env),
+            "rths run, RTHS_JIT=1 (numba)": (run_command, numba_env),
         }
         for make, e in commands.values():  # warm every cache once
             _timed(make(), e)

@@ -30,7 +30,8 @@ def main():
         if key not in cache:
             row = execute_run(dict(run, params=dict(run["params"], substeps=n)), str(study.base_dir), None)
             if row["status"] != "ok":
-                raise SystemExit(f"{run['signal']}/{run['controller']} at {n} sub-steps: {row['status']}: {row['message']}")
+                raise SystemExit(f"{run['signal']}/{run['controller']} at {n} sub-steps: "
+                                 f"{row['status']}: {row['message']}")
             cache[key] = row["j2_nrms_pct"]
         return cache[key]
 

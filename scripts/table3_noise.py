@@ -30,7 +30,8 @@ def main():
     out = args.out or tempfile.mkdtemp(prefix="table3_noise_")
     rows = []
     for seed in range(1, args.n_seeds + 1):
-        study = load_study(example_path("benchmark/table3"), [f"seed={seed}", "sweep.vrths.structure.benchmark_case=[1]"])
+        study = load_study(example_path("benchmark/table3"),
+                           [f"seed={seed}", "sweep.vrths.structure.benchmark_case=[1]"])
         rows.append(run_study(study, out, 1).table.iloc[0])
     d = pd.DataFrame(rows)
     print(f"Table 3 case 1 over {len(d)} noise sequences (study seeds 1..{args.n_seeds}), published protocol")

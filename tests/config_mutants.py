@@ -26,8 +26,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
+from helpers import DOC_EXAMPLES, ROOT, key_paths
 
-ROOT = Path(__file__).resolve().parents[1]
 CATCH_ALL_SWITCH = "RTHS_NO_CATCH_ALL"  # rths.study.locations: 1 turns the loader's catch-all off
 
 FEATURES = """\
@@ -235,7 +235,7 @@ def write_data(folder: Path):
     (data / "rec.csv").write_text("time_s,accel_m_s2\n" + "".join(f"{k / 100},{math.sin(k / 5)}\n"
                                                                   for k in range(201)))
     (folder / "blocks").mkdir(exist_ok=True)
-    (folder / "blocks" / "phase_lead_pi.py").write_bytes((ROOT / "docs" / "examples" / "phase_lead_pi.py").read_bytes())
+    (folder / "blocks" / "phase_lead_pi.py").write_bytes((DOC_EXAMPLES / "phase_lead_pi.py").read_bytes())
     write_identification(folder / "ident_out" / "ident")
 
 
@@ -304,16 +304,6 @@ SHAPES = [[], {}, None, True, False, ["a", "b"], [1, 2], [[1]], [1e308, 1e308], 
           {"type": "silva2020", "specimen": "drawn", "force_delay_ticks": 10**30}]
 
 
-def _paths(node, path=()):
-    yield path
-    if isinstance(node, dict):
-        for k, v in node.items():
-            yield from _paths(v, path + (k,))
-    elif isinstance(node, list):
-        for i, v in enumerate(node):
-            yield from _paths(v, path + (i,))
-
-
 def _get(node, path):
     for p in path:
         node = node[p]
@@ -366,7 +356,7 @@ def _value(rng, doc, old=None):
         return rng.choice(TEXTS)
     if r < 0.85:
         return json.loads(json.dumps(rng.choice(SHAPES)))
-    paths = [p for p in _paths(doc) if p]
+    paths = [p for p in key_paths(doc) if p]
     return json.loads(json.dumps(_get(doc, rng.choice(paths)))) if paths else None
 
 
@@ -393,7 +383,7 @@ def _schema_keys(parent):
 def mutate_point(rng, doc):
     """One value of the document, or one key its schema allows beside the keys of a mapping, set to
     an extreme number, a tricky text or shape (in place)."""
-    paths = [p for p in _paths(doc) if p]
+    paths = [p for p in key_paths(doc) if p]
     if not paths:
         return doc
     path = rng.choice(paths)
@@ -411,7 +401,7 @@ def mutate_point(rng, doc):
 def mutate_data(rng, doc):
     """Change the parsed document's values or structure in place (1-3 edits); returns it (or a new root)."""
     for _ in range(rng.choice([1, 1, 2, 3])):
-        paths = list(_paths(doc))
+        paths = list(key_paths(doc))
         leaves = [p for p in paths if p and not isinstance(_get(doc, p), (dict, list))]
         maps = [p for p in paths if p and isinstance(_get(doc, p), dict)]
         r = rng.random()
@@ -513,7 +503,7 @@ def overrides(rng, doc):
         return [rng.choice(["a=1", "=", "x"])], [], []
     for _ in range(rng.choice([0, 1, 1, 2, 3])):
         name, st = rng.choice(studies)
-        paths = [p for p in _paths(st) if p]
+        paths = [p for p in key_paths(st) if p]
         if not paths:
             continue
         path = rng.choice(paths)
@@ -537,7 +527,7 @@ def overrides(rng, doc):
             sets.append(f"{scope}{key}={_flow(_value(rng, st, old))}")
     if rng.random() < 0.3:
         name, st = rng.choice(studies)
-        maps = [p for p in _paths(st) if p and isinstance(_get(st, p), dict) and _get(st, p)]
+        maps = [p for p in key_paths(st) if p and isinstance(_get(st, p), dict) and _get(st, p)]
         if maps:
             path = rng.choice(maps)
             names = [str(k) for k in _get(st, path)]

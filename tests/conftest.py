@@ -1,5 +1,6 @@
-"""Make tests/naive.py importable as ``naive``; a seeded random generator for every test; the
-suite's own kernel cache.
+"""Make tests/naive.py importable as ``naive`` (and tests/helpers.py, the helpers the test modules
+share, as ``helpers``); the fixtures they share: a seeded random generator, the loader's catch-all
+off; the suite's own kernel cache.
 
 The compiled-kernel cache of the suite is ``.pytest_cache/rths-numba/`` in the checkout (set as
 ``RTHS_NUMBA_CACHE_DIR`` before rths is imported, so the xdist workers and every subprocess a
@@ -16,10 +17,22 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from helpers import ROOT  # importable once tests/ is on the path; it imports no rths
+
 if not (os.environ.get("RTHS_NUMBA_CACHE_DIR") or os.environ.get("NUMBA_CACHE_DIR")):
-    os.environ["RTHS_NUMBA_CACHE_DIR"] = str(Path(__file__).resolve().parents[1] / ".pytest_cache" / "rths-numba")
+    os.environ["RTHS_NUMBA_CACHE_DIR"] = str(ROOT / ".pytest_cache" / "rths-numba")
 
 
 @pytest.fixture
 def rng():
     return np.random.default_rng(20240611)
+
+
+@pytest.fixture
+def no_catch_all(monkeypatch):
+    """The loader's catch-all off (``RTHS_NO_CATCH_ALL=1``): an internal error fails the test with
+    its traceback instead of becoming "rths could not check this config ... please report it".
+    A module asks for it with ``pytestmark = pytest.mark.usefixtures("no_catch_all")``."""
+    from rths.study.locations import CATCH_ALL_SWITCH
+
+    monkeypatch.setenv(CATCH_ALL_SWITCH, "1")

@@ -73,7 +73,8 @@ def tracking_run(fs=1024.0, duration_s=10.0, controller="proposed", noise=True, 
     from rths.signals import ChirpSignal
     from rths.simulate import simulate_tracking
 
-    d = ChirpSignal(type="chirp", f0_hz=0.2, f1_hz=8.0, amplitude_m=0.005, duration_s=duration_s, ramp_s=0.5).generate(fs)
+    d = ChirpSignal(type="chirp", f0_hz=0.2, f1_hz=8.0, amplitude_m=0.005, duration_s=duration_s,
+                    ramp_s=0.5).generate(fs)
     ctrl = {"proposed": ProposedController(type="proposed"), "im": ImController(type="im"),
             "none": NoneController(type="none")}[controller]
     plant = PlantParams(sensor_noise=SensorNoise(displacement_rms_m=2e-6 if noise else 0.0,

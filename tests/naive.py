@@ -465,7 +465,7 @@ def naive_bouc_wen_path(x, C, beta, gamma, n, E0=0.0):
             continue
         sg = 1.0 if dx > 0 else -1.0
 
-        def rhs(_, e):
+        def rhs(_, e, sg=sg):  # this step's sign, bound (solve_ivp calls it within the step)
             a = abs(e[0])
             return [C - beta * a ** n - gamma * sg * a ** (n - 1) * e[0]]
 

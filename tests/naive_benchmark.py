@@ -73,8 +73,8 @@ def transfer_system_ss(p):
     return A, B
 
 
-NOMINAL = dict(gain=1.0261, a1b0=2.1283e13, a2=4.2297e6, b1=425.0, b2=9.9976e4, a3=3.3, m_e=29.13, k_e=1.19e6,
-               zeta_e=0.0097)
+NOMINAL = {"gain": 1.0261, "a1b0": 2.1283e13, "a2": 4.2297e6, "b1": 425.0, "b2": 9.9976e4, "a3": 3.3, "m_e": 29.13,
+           "k_e": 1.19e6, "zeta_e": 0.0097}
 
 
 def published_run(M, C, K, ag, fs, noise_d, noise_f, plant=NOMINAL, kp=2.0, ki=95.0,

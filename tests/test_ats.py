@@ -4,32 +4,26 @@ against a plain-Python twin of each, closed loop and open loop on given d and d^
 the openfresco variant (its trigger, its rate limit per tick, its non-finite fallback, its
 window); what each identifies on a gain-and-delay plant; its filter and its settings."""
 
-import math
-from pathlib import Path
 
 import naive
 import numpy as np
 import pytest
-from bench_blocks import ReplayPlant
+from helpers import TESTS, replay_loop
 from pydantic import ValidationError
 from scipy import signal as sps
 
 from rths.blocks.builtin.ats import AtsBlock, butterworth_zoh
-from rths.blocks.compose import Composition
 from rths.blocks.kernels.ats import gram3_skip, lu3_solve
 from rths.blocks.protocol import Context
-from rths.blocks.run import run_composition
 from rths.blocks.user import resolve_block
 from rths.controllers import AtsController
 from rths.plant import PlantParams
 from rths.simulate import simulate_tracking
 
-HERE = Path(__file__).resolve().parent
-
 
 def gain_delay(gain, delay):
     return PlantParams(block=resolve_block({"block": "bench_blocks.py:GainDelayPlant", "gain": gain, "delay": delay},
-                                           "plant", HERE))
+                                           "plant", TESTS))
 
 
 def chirp(fs, seconds, f0=0.2, f1=4.0, amp=0.005):
@@ -145,10 +139,7 @@ def test_bounds_and_the_rate_limit_hold():
 
 def open_loop(spec, fs, d, dm):
     """The block's commands and its state after the run, in rths's composed (compiled) loop."""
-    loop = run_composition(Composition(ReplayPlant, AtsBlock), {"plant": np.asarray(dm, dtype=float),
-                                                                "controller": spec},
-                           Context(float(fs), len(d)), np.ascontiguousarray(d), math.inf, math.inf)
-    assert loop.ok and loop.k_stop == len(d)
+    loop = replay_loop(AtsBlock, spec, fs, d, np.asarray(dm, dtype=float))
     return np.array(loop.dc), loop.states[1]
 
 
@@ -173,8 +164,8 @@ def open_loop_sequences(fs, seconds, seed=1):
 
 
 # narrowed ranges and small rates, so that the open loop reaches the bounds and the rate limit
-OPEN_LOOP_SPEC = {"chae2013": dict(mrc=(0.5, 0.02, 0.0005)), "openfresco": dict(mrc=(1e-3, 2e-5, 5e-7))}
-OPEN_LOOP_RANGES = dict(a0_range=(0.8, 1.2), a1_range=(0.0, 0.04), a2_range=(0.0, 0.0008))
+OPEN_LOOP_SPEC = {"chae2013": {"mrc": (0.5, 0.02, 0.0005)}, "openfresco": {"mrc": (1e-3, 2e-5, 5e-7)}}
+OPEN_LOOP_RANGES = {"a0_range": (0.8, 1.2), "a1_range": (0.0, 0.04), "a2_range": (0.0, 0.0008)}
 
 
 def relative_to_peak(a, b):

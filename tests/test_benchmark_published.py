@@ -5,19 +5,17 @@ and Table 3 case 1 reproduced from ``example:benchmark/table3``."""
 
 import math
 import textwrap
-from pathlib import Path
 
 import naive_benchmark as nb
 import numpy as np
 import pandas as pd
 import pytest
-from typer.testing import CliRunner
+from helpers import TESTS, invoke
 
 from rths.blocks.builtin.sensors import BandLimitedNoiseBlock
 from rths.blocks.builtin.substructures import FrameParams, Silva2020PartitionBlock
 from rths.blocks.protocol import Context
 from rths.blocks.user import UserBlockSpec, resolve_block
-from rths.cli import app
 from rths.controllers import LeadPiController, NoneController
 from rths.ground_motions import BuiltinRecordSpec, resample, synthetic_record
 from rths.indicators import IndicatorSettings, global_indicator_names, global_indicators
@@ -29,9 +27,7 @@ from rths.structures import benchmark_case
 from rths.study.load import load_study
 from rths.vrths import FrameRecursion, frame_recursion, prepare_ground_motion, prepare_vrths, simulate_vrths
 
-HERE = Path(__file__).resolve().parent
 FS = 4096.0
-cli = CliRunner()
 
 STUDY = """\
 study: pub
@@ -137,8 +133,8 @@ def _ideal_spring_loop(frame, ag, k_e, delay):
     ctrl = UserBlockSpec.model_validate(resolve_block(
         {"block": "bench_blocks.py:NsPredictor", "Phi": rec.Phi.tolist(), "Psi": rec.Psi.tolist(),
          "ga": rec.ga.tolist(), "gf": rec.gf.tolist(), "y_prev0": rec.y_prev0.tolist(), "ag": ag.tolist()},
-        "controller", HERE))
-    plant = PlantParams(block=resolve_block({"block": "bench_blocks.py:IdealSpringPlant", "k_e": k_e}, "plant", HERE))
+        "controller", TESTS))
+    plant = PlantParams(block=resolve_block({"block": "bench_blocks.py:IdealSpringPlant", "k_e": k_e}, "plant", TESTS))
     return simulate_vrths(frame, ag, FS, ctrl, plant, 1, "cdm", 1.0, partition=spec)
 
 
@@ -293,11 +289,11 @@ def test_force_capacity_on_a_hand_case_against_the_plants_twin():
     assert plant.capacity.force_n == 8900.0  # the benchmark's evaluation refuses a run at its force limit
     res = simulate_tracking(d, FS, plant=plant)
     twin = nv.NaiveTransferSystem(plant.silva2020)
-    for k, u in enumerate(d):  # the `none` controller: the command is d
+    for k in range(len(d)):  # the `none` controller: the command is d
         F = twin.s[2]
         if abs(F) >= 8900.0:
             break
-        twin.tick(u, 1 / FS, 2)
+        twin.tick(d[k], 1 / FS, 2)
     assert res.status == "force_capacity" and res.fail_time_s == k / FS
     assert res.capacity_value == pytest.approx(F, rel=1e-9) and abs(F) >= 8900.0
     assert "8900" in res.reason
@@ -337,7 +333,7 @@ def test_a_capacity_run_is_a_row_and_the_sweep_goes_on(tmp_path):
         controllers: {none: {}}
         """))
     out = tmp_path / "res"
-    r = cli.invoke(app, ["run", str(cfg), "--out", str(out), "-q"])
+    r = invoke("run", cfg, "--out", out, "-q")
     assert r.exit_code == 1, r.output  # a run at the capacity is not ok (--capacity-ok: 0, tests/test_failures.py)
     assert " ".join(r.output.split()).endswith("cap: 2 runs: 0 reused, 2 computed, 0 recomputed (stale), 0 failed, "
                                                "1 at the actuator's capacity"), r.output  # (the console wraps at 80)
@@ -349,11 +345,11 @@ def test_a_capacity_run_is_a_row_and_the_sweep_goes_on(tmp_path):
 
 
 def test_a_force_limit_on_a_plant_that_reports_no_force_is_an_error():
-    plant = PlantParams(block=resolve_block({"block": "bench_blocks.py:IdealSpringPlant"}, "plant", HERE),
+    plant = PlantParams(block=resolve_block({"block": "bench_blocks.py:IdealSpringPlant"}, "plant", TESTS),
                         capacity={"force_n": 100.0})
     with pytest.raises(ValueError, match=r"plant.capacity.force_n.*actuator\(\)"):
         simulate_tracking(np.zeros(10), FS, plant=plant)
-    stroke = PlantParams(block=resolve_block({"block": "bench_blocks.py:IdealSpringPlant"}, "plant", HERE),
+    stroke = PlantParams(block=resolve_block({"block": "bench_blocks.py:IdealSpringPlant"}, "plant", TESTS),
                          capacity={"stroke_m": 1e-3})  # the stroke needs only the plant's output
     assert simulate_tracking(1e-4 * np.arange(30), FS, plant=stroke).status == "stroke_capacity"
 
@@ -370,6 +366,7 @@ def _published_rths(ag, seed, case=1):
                           1.0, sensors=sensors, partition=PartitionSpec())
 
 
+@pytest.mark.slow
 def test_the_published_loop_equals_its_numpy_twin():
     ag, _ = prepare_ground_motion(BuiltinRecordSpec(builtin="el_centro"), ".", FS, "el_centro", factor=0.4,
                                   duration_s=12.0)
@@ -399,8 +396,8 @@ TABLE3_CASE1 = {"j1_delay_ms": 4.6, "j2_nrms_pct": 10.4, "j3_peak_pct": 11.5, "j
 
 def test_table3_case1_from_the_bundled_example(tmp_path):
     out = tmp_path / "res"
-    r = cli.invoke(app, ["run", "example:benchmark/table3", "--out", str(out), "-q",
-                         "--set", "sweep.vrths.structure.benchmark_case=[1]"])
+    r = invoke("run", "example:benchmark/table3", "--out", out, "-q",
+               "--set", "sweep.vrths.structure.benchmark_case=[1]")
     assert r.exit_code == 0, r.output
     df = pd.read_parquet(out / "table3" / "indicators.parquet")
     (row,) = df.to_dict("records")

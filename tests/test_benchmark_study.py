@@ -1,20 +1,16 @@
 """The benchmark as a study: identification of the benchmark plant feeding every controller, the
 seeded Monte Carlo with its nominal trial, config errors, and the shipped configs (a subset run)."""
 
-import textwrap
 
 import numpy as np
 import pandas as pd
 import pytest
-from typer.testing import CliRunner
+from helpers import invoke, write
 
 from rths.blocks.builtin.silva2020 import Silva2020Block
 from rths.blocks.protocol import Context
-from rths.cli import app
 from rths.plant import PlantParams
 from rths.study.load import load_studies, load_study
-
-cli = CliRunner()
 
 STUDY = """\
 study: trials
@@ -43,17 +39,12 @@ controllers: {none: {}, ats: {}}
 """
 
 
-def write(path, text):
-    path.write_text(textwrap.dedent(text))
-    return path
-
-
 def trials(study):
     return [(r["axes"], r["params"]) for r in study.runs]
 
 
 def test_seeded_trials_with_the_nominal_first(tmp_path):
-    cfg = write(tmp_path / "t.yaml", STUDY.replace("SEED", "11"))
+    cfg = write(tmp_path, STUDY.replace("SEED", "11"), "t.yaml")
     a, b = load_study(cfg), load_study(cfg)
     assert len(a.runs) == 5 * 2  # the nominal trial + 4 draws, two controllers
     assert trials(a) == trials(b)  # the same seed: the same draws, seeds and noise seeds
@@ -78,13 +69,13 @@ def test_seeded_trials_with_the_nominal_first(tmp_path):
         noise.setdefault(run["axes"]["trial"], set()).add(seed)
     assert all(len(s) == 1 for s in noise.values()) and len({s.pop() for s in noise.values()}) == 5
     # another study seed: other draws (the nominal trial stays nominal)
-    c = load_study(write(tmp_path / "u.yaml", STUDY.replace("SEED", "12")))
+    c = load_study(write(tmp_path, STUDY.replace("SEED", "12"), "u.yaml"))
     other = [r["axes"] for r in c.runs if r["controller"] == "none"]
     assert [other[0][k] for k in keys] == [rows[0][k] for k in keys]
     assert all(other[i][k] != rows[i][k] for i in range(1, 5) for k in keys)
     # the draws do not depend on include_nominal (the same seeds, the same values)
-    d = load_study(write(tmp_path / "v.yaml", STUDY.replace("SEED", "11").replace("include_nominal: true",
-                                                                                  "include_nominal: false")))
+    without_nominal = STUDY.replace("SEED", "11").replace("include_nominal: true", "include_nominal: false")
+    d = load_study(write(tmp_path, without_nominal, "v.yaml"))
     assert [r["axes"] for r in d.runs if r["controller"] == "none"] == \
         [{k: v for k, v in r.items() if k != "trial"} for r in rows[1:]]
 
@@ -102,23 +93,24 @@ def test_seeded_trials_with_the_nominal_first(tmp_path):
     (("{type: band_limited_noise}", "{type: noise}"), ":6: sensors.0", "band_limited_noise"),
 ])
 def test_bad_benchmark_settings_are_config_errors_with_file_and_line(tmp_path, edit, where, message):
-    cfg = write(tmp_path / "bad.yaml", STUDY.replace("SEED", "1").replace(*edit))
-    res = cli.invoke(app, ["validate", str(cfg)])
+    cfg = write(tmp_path, STUDY.replace("SEED", "1").replace(*edit), "bad.yaml")
+    res = invoke("validate", cfg)
     assert res.exit_code == 2, res.output
     assert f"{cfg}{where}" in res.output and message in res.output, res.output
 
 
 def test_a_partition_the_structure_cannot_hold_is_an_error(tmp_path):
     text = STUDY.replace("SEED", "1").replace("partition: silva2020", "partition: {type: silva2020, m_e: 5000}")
-    res = cli.invoke(app, ["validate", str(write(tmp_path / "p.yaml", text))])
+    res = invoke("validate", write(tmp_path, text, "p.yaml"))
     assert res.exit_code == 2 and "vrths" in res.output and "not positive definite" in res.output, res.output
 
 
+@pytest.mark.slow
 def test_identify_the_benchmark_plant_and_run_every_controller_from_it(tmp_path):
     """`rths identify` on the benchmark plant (held input, the composed loop), then every controller
     on a short benchmark case whose models come from it: the CI-sized subset of
     example:benchmark/silva2020 (the nominal trial and one draw, the first 9 s of El Centro)."""
-    cfg = write(tmp_path / "bench.yaml", """\
+    cfg = write(tmp_path, """\
         defaults: {sample_rate_hz: 4096, substeps: 2, plant: {model: silva2020}}
         studies:
           - study: ident
@@ -158,8 +150,8 @@ def test_identify_the_benchmark_plant_and_run_every_controller_from_it(tmp_path)
               ats: {}
               ats_openfresco: {type: ats, implementation: openfresco}
               lead_pi: {}
-        """)
-    res = cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "out"), "-q"])
+        """, "bench.yaml")
+    res = invoke("run", cfg, "--out", tmp_path / "out", "-q")
     assert res.exit_code == 1, res.output  # runs at the actuator's capacity (below): not ok
     import json
 

@@ -6,42 +6,22 @@ import re
 import subprocess
 import sys
 import textwrap
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
-from typer.testing import CliRunner
+from helpers import DOC_EXAMPLES, indicators, invoke, write
 
 from rths.blocks.builtin import BUILTIN
 from rths.blocks.compose import Composition, loop_source
 from rths.blocks.inline import BlockSourceError, inline_function
-from rths.cli import app
-
-ROOT = Path(__file__).resolve().parents[1]
-EXAMPLES = ROOT / "docs" / "examples"
-cli = CliRunner()
-
-
-def invoke(*args):
-    return cli.invoke(app, [str(a) for a in args])
-
-
-def write(folder, name, text):
-    p = folder / name
-    p.write_text(textwrap.dedent(text))
-    return p
-
-
-def table(out, study):
-    return pd.read_parquet(out / study / "indicators.parquet")
 
 
 def test_the_extending_example_runs_and_its_controller_is_the_twin_of_plain_python(tmp_path):
-    res = invoke("run", EXAMPLES / "extending.yaml", "--out", tmp_path, "-q", "--set", "save_histories=true",
+    res = invoke("run", DOC_EXAMPLES / "extending.yaml", "--out", tmp_path, "-q", "--set", "save_histories=true",
                  "--set", "signals.chirp.duration_s=10")
     assert res.exit_code == 0, res.output
-    df = table(tmp_path, "extending").set_index("controller")
+    df = indicators(tmp_path, "extending").set_index("controller")
     assert (df.status == "ok").all()
     # the paper's ordering of the built-ins holds beside the user's controller
     assert df.loc["proposed", "j2_nrms_pct"] < df.loc["aem_ac", "j2_nrms_pct"] < df.loc["im", "j2_nrms_pct"]
@@ -51,7 +31,8 @@ def test_the_extending_example_runs_and_its_controller_is_the_twin_of_plain_pyth
     # the plain-Python twin of the controller, fed the same d and d^m, gives the same commands
     fs, T, alpha, kp, ki = 1024.0, 20e-3, 0.05, 2.0, 5.0
     dt, c = 1 / fs, 2 * fs
-    b0, b1, a1 = (T * c + 1) / (alpha * T * c + 1), (1 - T * c) / (alpha * T * c + 1), (1 - alpha * T * c) / (alpha * T * c + 1)
+    den = alpha * T * c + 1
+    b0, b1, a1 = (T * c + 1) / den, (1 - T * c) / den, (1 - alpha * T * c) / den
     u1 = y1 = e1 = S = 0.0
     dc = []
     for u, m in zip(h.d_m, h.dm_m):
@@ -75,7 +56,7 @@ BAD_FUNCTIONS = {
 
 def _block_file(folder, body, params="d, dm, f", extra=""):
     body = textwrap.indent(body, " " * 16)  # the template is dedented by 8
-    return write(folder, "bad_blocks.py", f'''\
+    return write(folder, f'''\
         from typing import NamedTuple
         import numpy as np
         from rths.blocks import BlockParams, ControllerBlock
@@ -96,7 +77,7 @@ def _block_file(folder, body, params="d, dm, f", extra=""):
             def step(s, k, {params}):
 {body}
         {extra}
-        ''')
+        ''', "bad_blocks.py")
 
 
 STUDY = """\
@@ -113,7 +94,7 @@ controllers:
 def test_a_step_that_cannot_be_inlined_is_a_config_error_naming_its_line(tmp_path, case):
     body, message = BAD_FUNCTIONS[case]
     _block_file(tmp_path, body)
-    cfg = write(tmp_path, "s.yaml", STUDY)
+    cfg = write(tmp_path, STUDY, "s.yaml")
     res = invoke("validate", cfg)
     assert res.exit_code == 2 and message in res.output, res.output
     assert f"{cfg}:6: controllers.mine.block" in res.output and "bad_blocks.py:" in res.output
@@ -121,7 +102,7 @@ def test_a_step_that_cannot_be_inlined_is_a_config_error_naming_its_line(tmp_pat
 
 def test_wrong_parameter_count_and_plain_inline(tmp_path):
     _block_file(tmp_path, "return d[k]", params="d")
-    res = invoke("validate", write(tmp_path, "s.yaml", STUDY))
+    res = invoke("validate", write(tmp_path, STUDY, "s.yaml"))
     assert res.exit_code == 2 and "expected 5 parameters" in res.output
 
     def step(s, k, d, dm, f):
@@ -138,7 +119,7 @@ def test_wrong_parameter_count_and_plain_inline(tmp_path):
 
 
 def _good_block(folder):
-    return write(folder, "gain_block.py", '''\
+    return write(folder, '''\
         from typing import NamedTuple
         import numpy as np
         from pydantic import Field
@@ -175,7 +156,7 @@ def _good_block(folder):
                 if k == s.nan_at:
                     out = np.nan
                 return out
-        ''')
+        ''', "gain_block.py")
 
 
 GOOD = """\
@@ -197,18 +178,19 @@ controllers:
 ])
 def test_a_bad_block_parameter_or_reference_exits_2_naming_it(tmp_path, override, message, line):
     _good_block(tmp_path)
-    cfg = write(tmp_path, "s.yaml", GOOD)
+    cfg = write(tmp_path, GOOD, "s.yaml")
     res = invoke("validate", cfg, "--set", override)
     assert res.exit_code == 2 and message in res.output, res.output
     assert "controllers.mine" in res.output
     # and in the file, with the line of the field
-    res = invoke("validate", write(tmp_path, "f.yaml", GOOD.replace("g: 1.0}", "g: -1.0}")))
+    res = invoke("validate", write(tmp_path, GOOD.replace("g: 1.0}", "g: -1.0}"), "f.yaml"))
     assert res.exit_code == 2 and f"{tmp_path / 'f.yaml'}:6: controllers.mine.g" in res.output
 
 
 def test_a_plant_block_in_the_controller_slot_is_refused(tmp_path):
-    write(tmp_path, "lag.py", PLANT_FILE)
-    res = invoke("validate", write(tmp_path, "s.yaml", GOOD.replace("gain_block.py:Gain, g: 1.0", "lag.py:FirstOrderLag")))
+    write(tmp_path, PLANT_FILE, "lag.py")
+    cfg = write(tmp_path, GOOD.replace("gain_block.py:Gain, g: 1.0", "lag.py:FirstOrderLag"), "s.yaml")
+    res = invoke("validate", cfg)
     assert res.exit_code == 2 and "FirstOrderLag is a plant, expected a controller" in res.output
 
 
@@ -219,10 +201,10 @@ def test_a_plant_block_in_the_controller_slot_is_refused(tmp_path):
 ])
 def test_a_block_that_fails_mid_run_is_a_row_naming_it_and_the_others_stay(tmp_path, params, status, message):
     _good_block(tmp_path)
-    cfg = write(tmp_path, "s.yaml", GOOD.replace("g: 1.0}", f"g: 1.0, {params}}}"))
+    cfg = write(tmp_path, GOOD.replace("g: 1.0}", f"g: 1.0, {params}}}"), "s.yaml")
     res = invoke("run", cfg, "--out", tmp_path / "out", "-q")
     assert res.exit_code == 1, res.output  # the run not ok
-    df = table(tmp_path / "out", "users").set_index("controller")
+    df = indicators(tmp_path / "out", "users").set_index("controller")
     assert df.loc["im", "status"] == "ok" and df.loc["im", "j2_nrms_pct"] > 0
     assert df.loc["mine", "status"] == status and message in df.loc["mine", "message"], df.loc["mine", "message"]
     if status == "diverged":
@@ -231,7 +213,7 @@ def test_a_block_that_fails_mid_run_is_a_row_naming_it_and_the_others_stay(tmp_p
 
 def test_an_edited_block_file_recomputes_its_runs(tmp_path):
     f = _good_block(tmp_path)
-    cfg = write(tmp_path, "s.yaml", GOOD)
+    cfg = write(tmp_path, GOOD, "s.yaml")
     out = tmp_path / "out"
     assert invoke("run", cfg, "--out", out, "-q").exit_code == 0
     f.write_text(f.read_text().replace("out = s.g * d[k]", "out = 0.5 * s.g * d[k]"))
@@ -294,8 +276,8 @@ class Quantiser(SensorBlock):
 
 
 def test_a_user_plant_and_sensor_from_yaml(tmp_path):
-    write(tmp_path, "lag.py", PLANT_FILE)
-    cfg = write(tmp_path, "p.yaml", """\
+    write(tmp_path, PLANT_FILE, "lag.py")
+    cfg = write(tmp_path, """\
         study: lag
         plant:
           block: lag.py:FirstOrderLag
@@ -307,10 +289,10 @@ def test_a_user_plant_and_sensor_from_yaml(tmp_path):
         controllers:
           none: {}
         save_histories: true
-        """)
+        """, "p.yaml")
     res = invoke("run", cfg, "--out", tmp_path / "out", "-q")
     assert res.exit_code == 0, res.output
-    df = table(tmp_path / "out", "lag")
+    df = indicators(tmp_path / "out", "lag")
     h = pd.read_parquet(tmp_path / "out" / "lag" / "histories" / f"{df.run_id[0]}.parquet")
     # the measured displacement is the exact first-order response, quantised
     a = np.exp(-1 / (1024 * 5e-3))
@@ -321,10 +303,11 @@ def test_a_user_plant_and_sensor_from_yaml(tmp_path):
     np.testing.assert_allclose(h.dm_m, 1e-5 * np.round(np.asarray(xs) / 1e-5), rtol=0, atol=1e-18)
     # 6 samples: the 5 ms lag at 1 Hz (5.1 samples) and the tick the command waits for the plant
     assert df.j1_delay_ms[0] == pytest.approx(6 * 1000 / 1024)
-    res = invoke("validate", write(tmp_path, "q.yaml", cfg.read_text().replace("tau_ms: 5", "tau_ms: 0")))
+    res = invoke("validate", write(tmp_path, cfg.read_text().replace("tau_ms: 5", "tau_ms: 0"), "q.yaml"))
     assert res.exit_code == 2 and f"{tmp_path / 'q.yaml'}:4: plant.params.tau_ms" in res.output, res.output
 
 
+@pytest.mark.slow
 def test_a_second_process_loads_the_composed_loop_from_the_cache(tmp_path):
     _good_block(tmp_path)
     script = textwrap.dedent(f"""
@@ -362,10 +345,10 @@ def test_an_installed_entry_point_block(tmp_path, monkeypatch):
     (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: acme-rths\nVersion: 1.0\n")
     (dist / "entry_points.txt").write_text("[rths.blocks]\nacme_gain = acme_rths:Gain\n")
     monkeypatch.syspath_prepend(str(tmp_path / "site"))
-    cfg = write(tmp_path, "e.yaml", GOOD.replace("gain_block.py:Gain", "acme_gain"))
+    cfg = write(tmp_path, GOOD.replace("gain_block.py:Gain", "acme_gain"), "e.yaml")
     res = invoke("run", cfg, "--out", tmp_path / "out", "-q")
     assert res.exit_code == 0, res.output
-    df = table(tmp_path / "out", "users").set_index("controller")
+    df = indicators(tmp_path / "out", "users").set_index("controller")
     assert (df.status == "ok").all()
 
 
@@ -410,7 +393,8 @@ def test_a_setups_state_is_checked_field_by_field_and_signed_by_what_lanes_must_
     assert state_signature(Block, good._replace(x=np.zeros(3)))[0] != sig[0]  # another shape: another lane key
     for bad, message in [
         ((1, 2, 3, 4), "probe: setup returned tuple, expected its State"),
-        (good._replace(x=np.zeros(3, np.float32)), "field 'x': expected a C-contiguous float64 or int64 array, found float32"),
+        (good._replace(x=np.zeros(3, np.float32)),
+         "field 'x': expected a C-contiguous float64 or int64 array, found float32"),
         (good._replace(x=np.zeros((3, 4))[:, ::2]), "field 'x': expected a C-contiguous float64 or int64 array"),
         (good._replace(r=Rec(1.0, "2")), "field 'r': a NamedTuple of numbers only"),
         (good._replace(r=Rec(1.0, True)), "field 'r': a NamedTuple of numbers only"),

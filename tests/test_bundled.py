@@ -15,25 +15,22 @@ import jsonschema
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import ROOT, invoke
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from typer.testing import CliRunner
 
 from rths.bundled import EXAMPLE_PREFIX, example_names, example_path, examples_dir, resolve_config, schema_path
-from rths.cli import app
 from rths.errors import ConfigError, InputFileError
 from rths.ground_motions import BUILTIN_RECORDS, builtin_data, builtin_digest, builtin_record
 from rths.json_schema import config_schema, schema_text
 from rths.study import load_studies, load_study
 from rths.study.yamlio import load_with_lines
 
-cli = CliRunner()
 EXPECTED_EXAMPLES = ["baseline", "quickstart", "benchmark/identification", "benchmark/silva2020", "benchmark/table3",
                      "paper/error_model_size", "paper/experiments", "paper/identification", "paper/im_order",
                      "paper/kf_initial", "paper/prescribed", "paper/vrths", "robust/monte_carlo", "robust/sensitivity",
                      "tune/proposed_gains"]
 MODELINE = re.compile(r"^# yaml-language-server: \$schema=(?P<path>\S+)$")
-ROOT = Path(__file__).resolve().parents[1]
 _SHARED = "sha" + "red"  # spelt in two parts so that this file does not match what it looks for
 OLD_PLACE = re.compile(re.escape(f"../{_SHARED}") + "|" + re.escape(f"/{_SHARED}/"))
 
@@ -81,7 +78,7 @@ def test_changed_builtin_data_is_never_reused(tmp_path, monkeypatch):
     out = tmp_path / "out"
 
     def run():
-        res = cli.invoke(app, ["run", str(cfg), "--out", str(out), "-q"])
+        res = invoke("run", cfg, "--out", out, "-q")
         assert res.exit_code == 0, res.output
         return res.output
 
@@ -102,9 +99,9 @@ def test_a_record_moved_from_a_file_into_the_package_checks_equal(tmp_path):
     before.write_text(VRTHS.replace("{builtin: NAME}", "{type: file, path: ec.csv}"))
     after.write_text(VRTHS.replace("NAME", "el_centro"))
     for cfg, out in ((before, "b"), (after, "a")):
-        assert cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path / out), "-q"]).exit_code == 0
+        assert invoke("run", cfg, "--out", tmp_path / out, "-q").exit_code == 0
     exact = ["--rtol", "0", "--atol", "0", "--tol", "j1*=0,0"]
-    res = cli.invoke(app, ["check", str(tmp_path / "a"), "--baseline", str(tmp_path / "b"), *exact])
+    res = invoke("check", tmp_path / "a", "--baseline", tmp_path / "b", *exact)
     assert res.exit_code == 0 and res.output.rstrip().endswith("1 passed, 0 failed"), res.output
     a = pd.read_parquet(tmp_path / "a" / "v" / "indicators.parquet")
     b = pd.read_parquet(tmp_path / "b" / "v" / "indicators.parquet")
@@ -113,7 +110,7 @@ def test_a_record_moved_from_a_file_into_the_package_checks_equal(tmp_path):
     lines = data.split(b"\n")
     lines[40] = lines[40].split(b",")[0] + b",2.5"  # t = 0.78 s, inside the 2 s used
     (tmp_path / "ec.csv").write_bytes(b"\n".join(lines))
-    assert cli.invoke(app, ["run", str(before), "--out", str(tmp_path / "b"), "-q"]).exit_code == 0
+    assert invoke("run", before, "--out", tmp_path / "b", "-q").exit_code == 0
     from rths.results.check import CHANGED, check_results
 
     (run,) = check_results(tmp_path / "a", tmp_path / "b").runs
@@ -127,7 +124,7 @@ def test_bad_builtin_name_names_file_line_field_and_choices(tmp_path):
           dis1: {type: reference_response, record: {builtin: Kobe}}
           dis2: {type: reference_response, record: {path: kobe.csv}}
         """))
-    res = cli.invoke(app, ["validate", str(cfg)])
+    res = invoke("validate", cfg)
     assert res.exit_code == 2
     out = res.output
     assert (f"{cfg}:4: vrths.records.quake.builtin: expected one of el_centro, kobe, morgan_hill "
@@ -139,7 +136,8 @@ def test_bad_builtin_name_names_file_line_field_and_choices(tmp_path):
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.one_of(st.sampled_from(BUILTIN_RECORDS), st.text(max_size=20),
-                 st.sampled_from(BUILTIN_RECORDS).map(str.upper), st.sampled_from(BUILTIN_RECORDS).map(lambda s: s + " ")))
+                 st.sampled_from(BUILTIN_RECORDS).map(str.upper),
+                 st.sampled_from(BUILTIN_RECORDS).map(lambda s: s + " ")))
 def test_builtin_name_property_loads_or_is_a_config_error(name):
     """Any text as a built-in name: the study loads (the name is a built-in record) or the loader
     raises its own ConfigError naming the field; never another exception."""
@@ -167,16 +165,16 @@ def test_file_records_are_taken_from_the_config_folder_whatever_the_cwd(tmp_path
     monkeypatch.chdir(elsewhere)
     study = load_study(Path("..") / "studies" / "v.yaml")
     assert study.runs[0]["params"]["vrths"]["record"]["sha256"] == builtin_digest("el_centro")
-    res = cli.invoke(app, ["run", str(Path("..") / "studies" / "v.yaml"), "--out", "out", "-q"])
+    res = invoke("run", Path("..") / "studies" / "v.yaml", "--out", "out", "-q")
     assert res.exit_code == 0, res.output
     assert (elsewhere / "out" / "v" / "indicators.parquet").is_file()
     monkeypatch.chdir(tmp_path / "data")  # a path relative to the cwd would not be found from here
-    res = cli.invoke(app, ["validate", str(cfg)])
+    res = invoke("validate", cfg)
     assert res.exit_code == 0, res.output
 
 
 def test_rths_records_lists_the_measured_figures():
-    res = cli.invoke(app, ["records"])
+    res = invoke("records")
     assert res.exit_code == 0, res.output
     for name, dt, npts, dur, pga, pga_g in (("el_centro", "0.02", "2060", "41.18", "3.1349", "0.3196"),
                                             ("kobe", "0.01", "5095", "50.94", "6.3298", "0.6452"),
@@ -184,7 +182,7 @@ def test_rths_records_lists_the_measured_figures():
         line = next(ln for ln in res.output.splitlines() if f" {name} " in ln)
         assert [c.strip() for c in line.split("│")[2:7]] == [dt, npts, dur, pga, pga_g], line
     assert "Silva et al." in res.output and "m/s^2" in res.output
-    rows = json.loads(cli.invoke(app, ["records", "--json"]).output)
+    rows = json.loads(invoke("records", "--json").output)
     assert [r["name"] for r in rows] == list(BUILTIN_RECORDS)
     for r in rows:
         gm = builtin_record(r["name"])
@@ -201,23 +199,24 @@ def test_examples_are_the_package_data_and_list():
     assert example_names() == EXPECTED_EXAMPLES
     # one copy of each config: rths/examples/ (configs/ in a clone is a link to it)
     configs = ROOT / "configs"
-    assert not configs.exists() or (configs.is_symlink() and configs.resolve() == (ROOT / "rths" / "examples").resolve())
-    res = cli.invoke(app, ["examples"])
+    assert not configs.exists() or (configs.is_symlink()
+                                    and configs.resolve() == (ROOT / "rths" / "examples").resolve())
+    res = invoke("examples")
     assert res.exit_code == 0, res.output
     for name in EXPECTED_EXAMPLES:
         assert re.search(rf"^│ {re.escape(name)} ", res.output, re.M), name
     assert "experiments_identification (identify)" in res.output and "el_centro, kobe, morgan_hill" in res.output
-    assert cli.invoke(app, ["examples", "list"]).output == res.output
+    assert invoke("examples", "list").output == res.output
 
 
 def test_examples_show_and_unknown_names():
-    res = cli.invoke(app, ["examples", "show", "paper/vrths"])
+    res = invoke("examples", "show", "paper/vrths")
     assert res.exit_code == 0 and res.output == example_path("paper/vrths").read_text()
     for bad in ("paper/vrth", "../pyproject", "vrths", "/etc/passwd"):
-        res = cli.invoke(app, ["examples", "show", bad])
+        res = invoke("examples", "show", bad)
         assert res.exit_code == 2, (bad, res.output)
         assert f"no bundled example named {bad!r}: expected one of baseline, quickstart, benchmark/" in res.output
-    res = cli.invoke(app, ["run", "example:paper/vrth", "--out", "unused"])
+    res = invoke("run", "example:paper/vrth", "--out", "unused")
     assert res.exit_code == 2
     assert "example:paper/vrth: no bundled example named 'paper/vrth'" in res.output
     assert "nothing was run" in res.output
@@ -249,7 +248,8 @@ def test_config_arguments_that_are_not_examples_are_paths():
     assert resolve_config(Path("example.yaml")) == Path("example.yaml")
 
 
-@pytest.mark.parametrize("name", EXPECTED_EXAMPLES)
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n == "robust/monte_carlo" else n
+                                  for n in EXPECTED_EXAMPLES])
 def test_every_example_validates_and_needs_no_file_beside_it(name, tmp_path):
     """Each example loads from the package, and a copy of it alone in an empty folder loads too
     (its records are built in, its references are to studies of the same file)."""
@@ -267,33 +267,33 @@ def test_every_example_validates_and_needs_no_file_beside_it(name, tmp_path):
 
 def test_examples_copy_keeps_layout_and_schema_and_refuses_to_clobber(tmp_path):
     dest = tmp_path / "mine"
-    res = cli.invoke(app, ["examples", "copy", "paper/vrths", "example:quickstart.yaml", "--to", str(dest)])
+    res = invoke("examples", "copy", "paper/vrths", "example:quickstart.yaml", "--to", dest)
     assert res.exit_code == 0, res.output
     assert _files_below(dest) == ["paper/vrths.yaml", "quickstart.yaml", "schema.json"]
     assert (dest / "paper" / "vrths.yaml").read_bytes() == example_path("paper/vrths").read_bytes()
     first = (dest / "paper" / "vrths.yaml").read_text().splitlines()[0]
     assert (dest / "paper" / MODELINE.match(first)["path"]).resolve() == (dest / "schema.json").resolve()
-    assert cli.invoke(app, ["examples", "copy", "paper/vrths", "--to", str(dest)]).exit_code == 0  # same bytes
+    assert invoke("examples", "copy", "paper/vrths", "--to", dest).exit_code == 0  # same bytes
     (dest / "paper" / "vrths.yaml").write_text("study: edited\n")
-    res = cli.invoke(app, ["examples", "copy", "paper/vrths", "--to", str(dest)])
+    res = invoke("examples", "copy", "paper/vrths", "--to", dest)
     assert res.exit_code == 2 and "exists and differs" in res.output and "--force" in res.output
     assert (dest / "paper" / "vrths.yaml").read_text() == "study: edited\n"  # nothing copied
-    assert cli.invoke(app, ["examples", "copy", "paper/vrths", "--to", str(dest), "--force"]).exit_code == 0
+    assert invoke("examples", "copy", "paper/vrths", "--to", dest, "--force").exit_code == 0
     assert (dest / "paper" / "vrths.yaml").read_bytes() == example_path("paper/vrths").read_bytes()
-    res = cli.invoke(app, ["validate", str(dest / "paper" / "vrths.yaml")])
+    res = invoke("validate", dest / "paper" / "vrths.yaml")
     assert res.exit_code == 0 and "45 runs" in res.output
     everything = tmp_path / "all"
-    assert cli.invoke(app, ["examples", "copy", "--to", str(everything)]).exit_code == 0
+    assert invoke("examples", "copy", "--to", everything).exit_code == 0
     assert _files_below(everything) == sorted([f"{n}.yaml" for n in EXPECTED_EXAMPLES] + ["schema.json"])
-    res = cli.invoke(app, ["examples", "copy", "nope", "--to", str(tmp_path / "x")])
+    res = invoke("examples", "copy", "nope", "--to", tmp_path / "x")
     assert res.exit_code == 2 and "no bundled example named 'nope'" in res.output and not (tmp_path / "x").exists()
 
 
 def test_running_an_example_writes_only_below_out(tmp_path, monkeypatch):
     before = {p: p.stat().st_mtime_ns for p in examples_dir().rglob("*")}
     monkeypatch.chdir(tmp_path)
-    res = cli.invoke(app, ["run", "example:quickstart", "-q", "--set", "signals.sine_2hz.duration_s=1",
-                           "--set", "signals.chirp.duration_s=1", "--set", "vrths.records.synthetic.duration_s=1"])
+    res = invoke("run", "example:quickstart", "-q", "--set", "signals.sine_2hz.duration_s=1",
+                 "--set", "signals.chirp.duration_s=1", "--set", "vrths.records.synthetic.duration_s=1")
     assert res.exit_code == 0, res.output
     df = pd.read_parquet(tmp_path / "results" / "quickstart" / "indicators.parquet")
     assert len(df) == 12 and (df.status == "ok").all()
@@ -306,12 +306,12 @@ def test_running_an_example_writes_only_below_out(tmp_path, monkeypatch):
 
 
 def test_shipped_schema_is_what_rths_schema_prints(tmp_path):
-    res = cli.invoke(app, ["schema"])
+    res = invoke("schema")
     assert res.exit_code == 0
     assert res.output == schema_text()
     assert schema_path().read_text(encoding="utf-8") == res.output, \
         "rths/examples/schema.json is stale: run `rths schema --out rths/examples/schema.json`"
-    res = cli.invoke(app, ["schema", "--out", str(tmp_path / "s" / "schema.json")])
+    res = invoke("schema", "--out", tmp_path / "s" / "schema.json")
     assert res.exit_code == 0 and (tmp_path / "s" / "schema.json").read_text() == schema_text()
 
 
@@ -444,7 +444,7 @@ def test_schema_flags_what_the_loader_rejects(case, tmp_path):
 
 def test_nothing_in_the_repository_refers_to_shared():
     pattern = OLD_PLACE
-    roots = [ROOT / d for d in ("rths", "tests", "scripts", "docs", ".ci")] + [ROOT / "README.md", ROOT / "pyproject.toml"]
+    roots = [ROOT / d for d in ("rths", "tests", "scripts", "docs", ".ci", "README.md", "pyproject.toml")]
     hits = []
     for root in roots:
         files = [root] if root.is_file() else [p for p in root.rglob("*") if p.is_file()] if root.is_dir() else []

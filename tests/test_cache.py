@@ -5,10 +5,11 @@ import os
 import subprocess
 import sys
 
+from helpers import rths_process
+
 
 def _rths(args, cache_dir):
-    env = dict(os.environ, RTHS_NUMBA_CACHE_DIR=str(cache_dir))
-    return subprocess.run([sys.executable, "-m", "rths", *args], env=env, capture_output=True, text=True, timeout=120)
+    return rths_process(*args, env=dict(os.environ, RTHS_NUMBA_CACHE_DIR=str(cache_dir)), timeout=120)
 
 
 def test_cache_lists_and_cleans_only_stale_rths_folders(tmp_path):
@@ -49,11 +50,14 @@ def test_cache_of_a_folder_that_does_not_exist_yet(tmp_path):
     assert "stale    0 folders" in res.stdout and "removed 0 folders" in res.stdout
 
 
+CACHE_VARIABLES = ("RTHS_NUMBA_CACHE_DIR", "NUMBA_CACHE_DIR", "XDG_CACHE_HOME")  # what chooses the cache folder
+
+
 def _rths_default(args, tmp_path, **extra):
     """``rths ARGS`` with neither cache variable set, HOME (and XDG_CACHE_HOME) in tmp_path."""
-    env = {k: v for k, v in os.environ.items() if k not in ("RTHS_NUMBA_CACHE_DIR", "NUMBA_CACHE_DIR", "XDG_CACHE_HOME")}
+    env = {k: v for k, v in os.environ.items() if k not in CACHE_VARIABLES}
     env.update(HOME=str(tmp_path / "home"), **extra)
-    return subprocess.run([sys.executable, "-m", "rths", *args], env=env, capture_output=True, text=True, timeout=120)
+    return rths_process(*args, env=env, timeout=120)
 
 
 def test_cache_is_in_the_user_cache_folder_unless_rths_numba_cache_dir_says(tmp_path):
@@ -75,7 +79,7 @@ def test_cache_is_in_the_user_cache_folder_unless_rths_numba_cache_dir_says(tmp_
     assert res.stdout.splitlines()[0] == f"kernel cache: {tmp_path / 'numba'}  (from $NUMBA_CACHE_DIR)"
     # a run from the user's cache: the compiled kernels land there, nothing in the package
     probe = "from rths.blocks import kernels; print(kernels.CACHE_DIR)"
-    env = {k: v for k, v in os.environ.items() if k not in ("RTHS_NUMBA_CACHE_DIR", "NUMBA_CACHE_DIR", "XDG_CACHE_HOME")}
+    env = {k: v for k, v in os.environ.items() if k not in CACHE_VARIABLES}
     out = subprocess.run([sys.executable, "-c", probe], env=dict(env, HOME=str(home)), capture_output=True, text=True,
                          check=True).stdout.strip()
     assert Path(out).parent == home / ".cache" / "rths"

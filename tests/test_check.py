@@ -16,38 +16,23 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
-import typer
-from typer.testing import CliRunner
+from helpers import ROOT, group_app, invoke
 
 from rths.bundled import example_path
-from rths.cli import app as rths_app
 from rths.commands.check import register as register_check
 from rths.results import check as chk
 
-ROOT = Path(__file__).resolve().parents[1]
 CONFIG = example_path("baseline")
 STORED = ROOT / "rths" / "data" / "baselines" / "baseline"
 STUDIES = ("baseline", "baseline_vrths")
 ONE_SAMPLE_MS = 1000 / 1024
-cli = CliRunner()
 
 
-def _app():
-    app = typer.Typer(add_completion=False)
-
-    @app.callback()
-    def _main():  # a group, so that the command is called by name as in the main CLI
-        pass
-
-    register_check(app)
-    return app
-
-
-APP = _app()
+APP = group_app(register_check, add_completion=False)
 
 
 def check(*args):
-    return cli.invoke(APP, ["check", *[str(a) for a in args]])
+    return invoke("check", *args, app=APP)
 
 
 def closing(res):
@@ -60,7 +45,7 @@ def run_config(out, *sets):
     args = ["run", str(CONFIG), "--out", str(out), "-q"]
     for s in sets:
         args += ["--set", s]
-    res = cli.invoke(rths_app, args)
+    res = invoke(*args)
     assert res.exit_code == 0, res.output
 
 
@@ -151,6 +136,7 @@ def test_example_baselines_are_read_only_and_named(fresh, tmp_path):
     assert "Traceback" not in res.output
 
 
+@pytest.mark.slow
 def test_the_readme_check_example_runs_from_any_folder(tmp_path):
     """The README's line, as written but for the /tmp/bl folder, from an empty folder with the
     installed `rths` command: it needs nothing of the clone."""
@@ -299,7 +285,8 @@ def make_study(folder: Path, rows, fs=1024.0, runs_json=True, meta_fs=True, para
             p = {"sample_rate_hz": fs, "signal": {"name": r["signal"]}, "controller": {"type": r["controller"]}}
             if params:
                 p = params(r, p)
-            (folder / "runs" / f"{r['run_id']}.json").write_text(json.dumps({"rths_version": "0", "row": r, "params": p}))
+            record = {"rths_version": "0", "row": r, "params": p}
+            (folder / "runs" / f"{r['run_id']}.json").write_text(json.dumps(record))
     return folder
 
 
@@ -366,8 +353,9 @@ def test_study_in_only_one_side_is_new_or_missing(results, base):
     res = check(results, "--baseline", base)
     assert res.exit_code == 1
     report = chk.check_results(results, base)
-    assert len(report.by_kind(chk.MISSING)) == 2 and {r.study for r in report.by_kind(chk.MISSING)} == {"baseline_vrths"}
-    assert len(report.by_kind(chk.NEW)) == 14 and {r.study for r in report.by_kind(chk.NEW)} == {"other"}
+    missing, new = report.by_kind(chk.MISSING), report.by_kind(chk.NEW)
+    assert len(missing) == 2 and {r.study for r in missing} == {"baseline_vrths"}
+    assert len(new) == 14 and {r.study for r in new} == {"other"}
     assert closing(res) == "14 passed, 16 failed"
     assert "in the baseline only" in res.output and "in the results only" in res.output
     # a study folder against a root: that study only

@@ -1,20 +1,17 @@
 """The command line through typer's CliRunner: quickstart, bad configs, resume, --jobs."""
 
 import json
-import textwrap
 
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
-from typer.testing import CliRunner
+from helpers import invoke, write
 
 from rths.bundled import example_path
-from rths.cli import app
 from rths.columns import MEASUREMENT_COLUMNS
 from rths.run import execute as execute_mod
 
 QUICKSTART = example_path("quickstart")
-cli = CliRunner()
 
 SMALL = """\
 study: small
@@ -28,16 +25,6 @@ controllers:
 sweep:
   controllers.proposed.kp: [1.0, 2.0]
 """
-
-
-def write(tmp_path, text, name="study.yaml"):
-    p = tmp_path / name
-    p.write_text(textwrap.dedent(text))
-    return p
-
-
-def invoke(*args):
-    return cli.invoke(app, [str(a) for a in args])
 
 
 def test_quickstart_runs_and_orders_controllers(tmp_path):
@@ -76,7 +63,8 @@ def test_quickstart_runs_and_orders_controllers(tmp_path):
         ("study: s\nsignals:\n  a: {type: sine, frequency_hz: 2, amplitude_m: 0.005, duration_s: 1}\n"
          "controllers:\n  aem_ac: {q: 4, x0: [0, 0]}\n", 5, "controllers.aem_ac", "expected 4 values"),
         ("study: s\nsignals:\n  a: {type: sine, frequency_hz: 2, amplitude_m: 0.005, duration_s: 1}\n"
-         "controllers:\n  im: {nominal: {paper_table4: 6}}\n", 5, "controllers.im.nominal.paper_table4", "1, 2, 3 or 4"),
+         "controllers:\n  im: {nominal: {paper_table4: 6}}\n", 5, "controllers.im.nominal.paper_table4",
+         "1, 2, 3 or 4"),
     ],
     ids=["unknown-key", "wrong-type", "negative-frequency", "unknown-controller", "missing-file",
          "x0-length", "table4-order"],
@@ -320,7 +308,8 @@ def test_off_a_terminal_the_table_is_whole(small_runs):
     df = pd.read_parquet(out / "small" / "indicators.parquet")
     for v in df["j3_peak_pct"]:  # the last column, every row, to the digits the table shows
         assert f" {v:.3f} " in res.stdout
-    assert res.stdout.rstrip("\n").splitlines()[-1] == "small: 8 runs: 8 reused, 0 computed, 0 recomputed (stale), 0 failed"
+    assert res.stdout.rstrip("\n").splitlines()[-1] == \
+        "small: 8 runs: 8 reused, 0 computed, 0 recomputed (stale), 0 failed"
 
 
 def test_format_csv_is_the_table_rows_with_every_digit(small_runs):

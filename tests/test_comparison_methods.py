@@ -5,9 +5,8 @@ import textwrap
 import naive
 import numpy as np
 import pytest
-from typer.testing import CliRunner
+from helpers import invoke
 
-from rths.cli import app
 from rths.controllers import KfAdcController, PeController, lagrange_extrapolation_weights
 from rths.plant import PlantParams
 from rths.signals import SineSignal
@@ -16,7 +15,6 @@ from rths.simulate import simulate_tracking
 FS = 1024.0
 # a kinematic plant with room for the start-up jumps of an extrapolator fed a non-zero start
 FREE = PlantParams(model="ideal", stroke_limit=1e6, damper={"enabled": False})
-cli = CliRunner()
 
 
 def test_order_3_weights_are_eq_28(rng):
@@ -39,7 +37,8 @@ def test_pe_extrapolates_polynomials_of_its_order_exactly(order, rng):
     if order < 4:  # one degree more is not exact
         wrong = simulate_tracking(poly(t) + 1e-3 * t ** (order + 1), FS,
                                   PeController(type="pe", order=order, delay_ms=tau_ms), FREE)
-        assert np.abs(wrong.dc[order:] - poly(t[order:] + tau_ms * 1e-3) - 1e-3 * (t[order:] + tau_ms * 1e-3) ** (order + 1)).max() > 1e-12
+        ahead = t[order:] + tau_ms * 1e-3
+        assert np.abs(wrong.dc[order:] - poly(ahead) - 1e-3 * ahead ** (order + 1)).max() > 1e-12
 
 
 def test_kf_adc_recovers_the_fir_inverse_of_a_linear_plant(rng):
@@ -81,7 +80,7 @@ def test_bad_comparison_method_settings(tmp_path, body, field, words):
     cfg = tmp_path / "s.yaml"
     cfg.write_text(f"study: s\nsignals:\n  a: {{type: sine, frequency_hz: 2, amplitude_m: 0.005, duration_s: 1}}\n"
                    f"controllers:\n  {body}\n")
-    res = cli.invoke(app, ["validate", str(cfg)])
+    res = invoke("validate", cfg)
     assert res.exit_code == 2 and f"{cfg}:5: {field}" in res.output and words in res.output
 
 
@@ -96,7 +95,7 @@ def test_kf_adc_divergence_is_a_row(tmp_path):
           kf_adc: {theta0: [-40.0, 90.0, -70.0, 21.0], P0: 1.0e6}
           pe: {delay_ms: 21.5}
         """))
-    res = cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "out"), "-q"])
+    res = invoke("run", cfg, "--out", tmp_path / "out", "-q")
     assert res.exit_code == 1, res.output  # kf_adc's run diverges
     import pandas as pd
 

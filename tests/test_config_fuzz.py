@@ -12,17 +12,21 @@ import time
 import config_mutants
 import pytest
 import yaml
+from helpers import key_paths
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 import rths.study.expand as expand_mod
 from rths.errors import ConfigError, RthsError
 from rths.study import load_studies
-from rths.study.locations import CATCH_ALL_SWITCH, INTERNAL_ERROR, catch_all_enabled
+from rths.study.locations import INTERNAL_ERROR, catch_all_enabled
 
 EXAMPLES = int(os.environ.get("RTHS_FUZZ_EXAMPLES", "500"))
 MUTANTS = int(os.environ.get("RTHS_FUZZ_MUTANTS", "800"))
 TIME_BOUND_S = 20.0
+# the loader's catch-all off (tests/conftest.py): an internal error fails the test with its traceback
+# instead of becoming "rths could not check this config ... please report it"
+pytestmark = pytest.mark.usefixtures("no_catch_all")
 FUZZ = settings(max_examples=EXAMPLES, deadline=None, derandomize=not os.environ.get("RTHS_FUZZ_RANDOM"), database=None,
                 suppress_health_check=list(HealthCheck))
 
@@ -37,13 +41,6 @@ def corpus(tmp_path_factory):
     for name in texts:
         load_studies(folder / name, out_dir=folder / "out")
     return Corpus(folder, texts)
-
-
-@pytest.fixture(autouse=True)
-def no_catch_all(monkeypatch):
-    """The loader's catch-all off: an internal error fails the test with its traceback instead of
-    becoming "rths could not check this config ... please report it"."""
-    monkeypatch.setenv(CATCH_ALL_SWITCH, "1")
 
 
 class Corpus(tuple):
@@ -62,7 +59,8 @@ SPECIAL = [".nan", ".inf", "-.inf", "-1", "0", "1e999", "-1e999", "1e-320", "[]"
            "é", "{start: 0, stop: 1e9, step: 1}", "{start: 0, stop: 1, step: 1e-9}", "[[[[[[[[[[", "? [a]\n: b",
            "--- \n", "... ", "%YAML 1.1\n", "- ", ": ", "| \n  x", "> ", "# ", "yes", "on", "1e-3", "true",
            "study:nope", "{from: study:nope}", "{from: /nonexistent}", "{from: data, selected: kp}", "x" * 300,
-           "1e308", "-1e308", "3.8e-106", "1e30", "1000000000000000000000000000000", "[a, b]", "{type: csv, path: data}"]
+           "1e308", "-1e308", "3.8e-106", "1e30", "1000000000000000000000000000000", "[a, b]",
+           "{type: csv, path: data}"]
 
 
 @st.composite
@@ -102,22 +100,12 @@ VALUES = st.recursive(
 )
 
 
-def _paths(node, path=()):
-    yield path
-    if isinstance(node, dict):
-        for k, v in node.items():
-            yield from _paths(v, path + (k,))
-    elif isinstance(node, list):
-        for i, v in enumerate(node):
-            yield from _paths(v, path + (i,))
-
-
 @st.composite
 def data_mutant(draw, texts):
     name = draw(st.sampled_from(sorted(texts)))
     data = yaml.safe_load(texts[name].decode())
     for _ in range(draw(st.integers(1, 3))):
-        paths = list(_paths(data))
+        paths = list(key_paths(data))
         path = draw(st.sampled_from(paths))
         op = draw(st.sampled_from(["replace", "delete", "add"]))
         if not path:
@@ -132,7 +120,8 @@ def data_mutant(draw, texts):
         elif op == "delete":
             del parent[last]
         elif isinstance(parent, dict):
-            parent[draw(st.text(max_size=12) | st.sampled_from(["type", "path", "from", "q", "kp", "zip"]))] = draw(VALUES)
+            value = draw(VALUES)  # drawn before the key, as `parent[key] = value` evaluates them
+            parent[draw(st.text(max_size=12) | st.sampled_from(["type", "path", "from", "q", "kp", "zip"]))] = value
         else:
             parent.insert(last, draw(VALUES))
         if not isinstance(data, (dict, list)):
@@ -184,6 +173,7 @@ def small_caps(monkeypatch):
     monkeypatch.setattr(expand_mod, "MAX_RUNS", 5_000)
 
 
+@pytest.mark.slow
 @FUZZ
 @given(data=st.data())
 def test_text_mutants_load_or_raise_our_error(corpus, small_caps, data):
@@ -192,6 +182,7 @@ def test_text_mutants_load_or_raise_our_error(corpus, small_caps, data):
     _check(folder, name, mutant)
 
 
+@pytest.mark.slow
 @FUZZ
 @given(data=st.data())
 def test_data_mutants_load_or_raise_our_error(corpus, small_caps, data):
@@ -200,6 +191,7 @@ def test_data_mutants_load_or_raise_our_error(corpus, small_caps, data):
     _check(folder, name, mutant)
 
 
+@pytest.mark.slow
 @FUZZ
 @given(data=st.data())
 def test_set_overrides_load_or_raise_our_error(corpus, small_caps, data):
@@ -212,6 +204,7 @@ def test_catch_all_is_off_in_the_fuzz():
     assert not catch_all_enabled()
 
 
+@pytest.mark.slow
 def test_seeded_mutants_raise_no_internal_error(corpus, small_caps):
     """scripts/config_fuzz.py's mutants (values, structure, bytes, --set/--only/--study with list
     elements), fewer: each loads or is refused with rths's own error; none raises an internal one."""

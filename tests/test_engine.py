@@ -5,25 +5,25 @@ same tables and histories, bit for bit, for every built-in block."""
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import DOC_EXAMPLES, ROOT, TESTS, rths_process
 
 from rths.run.engine import PLAIN_PYTHON_TICKS, choose_engine, plain_python_is_faster
 from rths.run.study import run_study
 from rths.study import load_studies
 
-ROOT = Path(__file__).resolve().parents[1]
-EVERY_BLOCK = ROOT / "tests" / "data" / "every_builtin_block.yaml"
+EVERY_BLOCK = TESTS / "data" / "every_builtin_block.yaml"
 TIMINGS = {"indicators_s", "kernel_s", "wall_s"}
 
 
 def _rths(args, env_extra=None, cwd=ROOT, prelude="", exit_code=0):
     """``rths ARGS`` in a new process, as the command runs (rths.cli.main), which must exit with
     ``exit_code``; its stdout, and whether numba was imported."""
-    code = (f"import atexit, sys\n{prelude}\nfrom rths.cli import main\nsys.argv = ['rths', *{list(map(str, args))!r}]\n"
+    code = (f"import atexit, sys\n{prelude}\nfrom rths.cli import main\n"
+            f"sys.argv = ['rths', *{list(map(str, args))!r}]\n"
             "atexit.register(lambda: print('numba imported:', 'numba' in sys.modules))\nmain()\n")
     env = {k: v for k, v in os.environ.items() if k != "RTHS_JIT"}
     env.update(env_extra or {})
@@ -44,6 +44,7 @@ def _same_frames(a: pd.DataFrame, b: pd.DataFrame, where):
             assert list(x) == list(y), f"{where}: {col}"
 
 
+@pytest.mark.slow
 def test_plain_python_gives_the_compiled_numbers_for_every_builtin_block(tmp_path):
     """Every built-in controller on the servo, ideal and benchmark plants, the sensors, both
     vRTHS integrators, sweeps (the ensemble loops) and diverging runs: compiled in this process,
@@ -53,7 +54,8 @@ def test_plain_python_gives_the_compiled_numbers_for_every_builtin_block(tmp_pat
     for study in studies:
         run_study(study, compiled)
     # exit 1: the file has diverging runs
-    _, numba_imported = _rths(["run", EVERY_BLOCK, "--out", tmp_path / "python", "-q"], {"RTHS_JIT": "0"}, exit_code=1)
+    _, numba_imported = _rths(["run", EVERY_BLOCK, "--out", tmp_path / "python", "-q"], {"RTHS_JIT": "0"},
+                              exit_code=1)
     assert not numba_imported
     statuses = set()
     for study in studies:
@@ -61,11 +63,13 @@ def test_plain_python_gives_the_compiled_numbers_for_every_builtin_block(tmp_pat
         b = pd.read_parquet(tmp_path / "python" / study.name / "indicators.parquet")
         _same_frames(a, b, study.name)
         statuses |= set(a["status"])
-        files = sorted(p.name for p in (compiled / study.name / "histories").glob("*.parquet"))
-        assert files and files == sorted(p.name for p in (tmp_path / "python" / study.name / "histories").glob("*.parquet"))
+        histories = compiled / study.name / "histories"
+        python_histories = tmp_path / "python" / study.name / "histories"
+        files = sorted(p.name for p in histories.glob("*.parquet"))
+        assert files and files == sorted(p.name for p in python_histories.glob("*.parquet"))
         for name in files:
-            _same_frames(pd.read_parquet(compiled / study.name / "histories" / name),
-                         pd.read_parquet(tmp_path / "python" / study.name / "histories" / name), f"{study.name}/{name}")
+            _same_frames(pd.read_parquet(histories / name), pd.read_parquet(python_histories / name),
+                         f"{study.name}/{name}")
     assert statuses == {"ok", "diverged"}  # the divergence checks are compared too
 
 
@@ -78,6 +82,7 @@ def tiny(tmp_path):
     return path
 
 
+@pytest.mark.slow
 def test_a_tiny_run_of_the_command_does_not_import_numba(tiny, tmp_path):
     _, numba_imported = _rths(["run", tiny, "--out", tmp_path / "a", "-q"])
     assert not numba_imported
@@ -99,8 +104,9 @@ def test_the_engine_is_numba_for_long_user_block_tune_and_identify_studies(tiny,
     assert sum(r["ticks"] for r in two[0].runs) == PLAIN_PYTHON_TICKS // 2
     assert not plain_python_is_faster(load_studies(tiny, ["signals.sine.duration_s=2.5"], tmp_path))
     user = tmp_path / "user.yaml"
-    (tmp_path / "phase_lead_pi.py").write_text((ROOT / "docs" / "examples" / "phase_lead_pi.py").read_text())
-    user.write_text(tiny.read_text().replace("proposed: {kp: 2.0, ki: 1.0}", "mine: {block: phase_lead_pi.py:PhaseLeadPI}"))
+    (tmp_path / "phase_lead_pi.py").write_text((DOC_EXAMPLES / "phase_lead_pi.py").read_text())
+    user.write_text(tiny.read_text().replace("proposed: {kp: 2.0, ki: 1.0}",
+                                             "mine: {block: phase_lead_pi.py:PhaseLeadPI}"))
     assert not plain_python_is_faster(load_studies(user, [], tmp_path))
     for example in ("paper/identification.yaml", "tune/proposed_gains.yaml"):
         assert not plain_python_is_faster(load_studies(ROOT / "rths" / "examples" / example, [], tmp_path)[:1])
@@ -123,11 +129,10 @@ def test_the_command_leaves_with_its_exit_code_and_all_its_output(tiny, tmp_path
     output and the files must be those of a normal exit."""
     bad = tmp_path / "bad.yaml"
     bad.write_text("study: [\n")
-    out = subprocess.run([sys.executable, "-m", "rths", "validate", bad], capture_output=True, text=True, cwd=ROOT)
+    out = rths_process("validate", bad, cwd=ROOT)
     assert out.returncode == 2 and "1 problem; nothing was run" in out.stderr
-    out = subprocess.run([sys.executable, "-m", "rths", "run", tiny, "--out", tmp_path / "r"], capture_output=True,
-                         text=True, cwd=ROOT)
+    out = rths_process("run", tiny, "--out", tmp_path / "r", cwd=ROOT)
     assert out.returncode == 0, out.stderr
     assert out.stdout.rstrip().endswith("tiny: 1 runs: 0 reused, 1 computed, 0 recomputed (stale), 0 failed")
     assert len(pd.read_parquet(tmp_path / "r" / "tiny" / "indicators.parquet")) == 1
-    assert subprocess.run([sys.executable, "-m", "rths", "nosuch"], capture_output=True, cwd=ROOT).returncode == 2
+    assert rths_process("nosuch", cwd=ROOT).returncode == 2

@@ -9,6 +9,8 @@ import textwrap
 
 import numpy as np
 import pandas as pd
+import pytest
+from helpers import rths_process
 
 from rths.blocks.ensemble import run_lanes
 from rths.controllers import AemAcController, ProposedController
@@ -41,12 +43,12 @@ perturb:
 
 def run_cli(cfg, out, ensemble):
     env = dict(os.environ, RTHS_ENSEMBLE="1" if ensemble else "0")
-    res = subprocess.run([sys.executable, "-m", "rths", "run", str(cfg), "--out", str(out), "-q"], env=env,
-                         capture_output=True, text=True, timeout=600)
+    res = rths_process("run", cfg, "--out", out, "-q", env=env)
     assert res.returncode == 1, res.stderr  # the diverging runs
     return pd.read_parquet(out / "mixed" / "indicators.parquet")
 
 
+@pytest.mark.slow
 def test_a_mixed_chunk_with_diverging_runs_is_bit_identical_to_single_runs(tmp_path):
     cfg = tmp_path / "mixed.yaml"
     cfg.write_text(MIXED)
@@ -172,6 +174,7 @@ def test_a_user_block_without_annotations_runs_alone(tmp_path):
     assert lanes_possible(Composition(BUILTIN["plant"]["servo_hydraulic"], BUILTIN["controller"]["proposed"]))
 
 
+@pytest.mark.slow
 def test_the_composed_loops_run_as_plain_python_too_and_give_the_same_numbers(tmp_path):
     # NUMBA_DISABLE_JIT=1 runs the very source numba compiles: single and ensemble loops alike
     script = textwrap.dedent("""
@@ -200,6 +203,7 @@ def test_the_composed_loops_run_as_plain_python_too_and_give_the_same_numbers(tm
     assert len(runs["0"]["lanes"]) == 10
 
 
+@pytest.mark.slow
 def test_every_builtin_composition_compiles_its_lane_loop():
     # a lane loop that does not compile falls back to single runs with the same numbers, which
     # no bit-for-bit test can see: check that the built-ins never take that path
@@ -250,6 +254,7 @@ def test_a_lane_loop_that_does_not_compile_is_tried_once_and_said(monkeypatch):
         np.testing.assert_array_equal(pr.finish(loop).dm, pr.run().dm)
 
 
+@pytest.mark.slow
 def test_an_ensemble_allocates_the_histories_once_and_a_setup_that_writes_them_still_runs(tmp_path):
     # Context.zeros gives an ensemble's set-up placeholders (no memory); the chunk allocates them.
     # A user's set-up that writes into what Context.zeros returned still runs (set up again as
@@ -315,15 +320,18 @@ def test_no_builtin_block_reads_memory_it_has_not_written(monkeypatch):
     diverged = 0
     for spec in specs:
         for plant in plants:
-            prepared = _prepared([spec, spec, unstable if plant.model != "ideal" else spec],
-                                 [plant, PlantParams(**{**plant.model_dump(), "damper": {"i": 1.5}}), plant], seconds=0.5)
+            other = PlantParams(**{**plant.model_dump(), "damper": {"i": 1.5}})
+            prepared = _prepared([spec, spec, unstable if plant.model != "ideal" else spec], [plant, other, plant],
+                                 seconds=0.5)
             prepared = prepared[:2] if spec.type != "proposed" else prepared
             for pr, loop in zip(prepared, run_lanes(prepared)):
                 lane, alone = pr.finish(loop), pr.run()
                 diverged += alone.status != "ok"
                 for name in ("d", "dc", "dm", "force", "dff", "da", "dfb", "xhat"):
-                    np.testing.assert_array_equal(getattr(lane, name), getattr(alone, name), err_msg=f"{spec.type} {name}")
-                assert (lane.status, lane.fail_time_s == alone.fail_time_s or np.isnan(alone.fail_time_s)) == (alone.status, True)
+                    np.testing.assert_array_equal(getattr(lane, name), getattr(alone, name),
+                                                  err_msg=f"{spec.type} {name}")
+                assert lane.status == alone.status
+                assert lane.fail_time_s == alone.fail_time_s or np.isnan(alone.fail_time_s)
                 assert lane.histories.keys() == alone.histories.keys()
                 for name in lane.histories:
                     np.testing.assert_array_equal(lane.histories[name], alone.histories[name])
@@ -389,6 +397,7 @@ def test_the_additive_error_lanes_step_equals_each_runs_own_step_in_a_mixed_bloc
     assert generated == [None, None, "rths_aem_lanes_q4_n2_t3_ahead_ring", "rths_aem_lanes_q3_n2_t3_causal"]
 
 
+@pytest.mark.slow
 def test_the_generated_lanes_step_holds_the_bits_at_the_edges_of_its_sizes():
     """The step generated per (q, nominal order, taps, mode, L = 1 or not): the smallest and the
     largest parameter count, the first- and the fourth-order nominal models, both regressor

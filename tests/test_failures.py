@@ -7,27 +7,9 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from typer.testing import CliRunner
+from helpers import DOC_EXAMPLES, invoke, last_line, write
 
 from rths.blocks.kernels import CACHE_DIR
-from rths.cli import app
-
-ROOT = Path(__file__).resolve().parents[1]
-cli = CliRunner()
-
-
-def invoke(*args):
-    return cli.invoke(app, [str(a) for a in args])
-
-
-def write(folder, name, text):
-    p = folder / name
-    p.write_text(textwrap.dedent(text))
-    return p
-
-
-def last_line(res):
-    return res.output.strip().splitlines()[-1]
 
 
 def line_of(path, text):
@@ -48,7 +30,7 @@ controllers:
 
 def test_a_run_that_diverges_makes_run_exit_1_and_the_last_line_counts_it(tmp_path):
     # K_I = 1 on a raw sum is unstable at 1024 Hz (tests/test_cli.py)
-    cfg = write(tmp_path, "u.yaml", UNSTABLE)
+    cfg = write(tmp_path, UNSTABLE, "u.yaml")
     res = invoke("run", cfg, "--out", tmp_path / "out", "-q")
     assert res.exit_code == 1, res.output
     assert last_line(res) == "unstable: 2 runs: 0 reused, 2 computed, 0 recomputed (stale), 0 failed, 1 diverged"
@@ -114,8 +96,8 @@ controllers:
 
 
 def test_a_run_that_raises_makes_run_exit_1_counted_as_failed(tmp_path):
-    write(tmp_path, "gain.py", GAIN)
-    cfg = write(tmp_path, "g.yaml", GAIN_STUDY)
+    write(tmp_path, GAIN, "gain.py")
+    cfg = write(tmp_path, GAIN_STUDY, "g.yaml")
     res = invoke("run", cfg, "--out", tmp_path / "out", "-q")
     assert res.exit_code == 1, res.output
     assert last_line(res) == "users: 2 runs: 0 reused, 2 computed, 0 recomputed (stale), 1 failed"
@@ -124,14 +106,14 @@ def test_a_run_that_raises_makes_run_exit_1_counted_as_failed(tmp_path):
 
 
 def test_a_run_at_the_actuators_capacity_exits_1_unless_capacity_ok(tmp_path):
-    cfg = write(tmp_path, "cap.yaml", """\
+    cfg = write(tmp_path, """\
         study: cap
         sample_rate_hz: 4096
         plant: {model: silva2020}
         signals:
           large: {type: sine, frequency_hz: 2, amplitude_m: 0.009, duration_s: 0.5}
         controllers: {none: {}}
-        """)
+        """, "cap.yaml")
     res = invoke("run", cfg, "--out", tmp_path / "out", "-q")
     assert res.exit_code == 1 and last_line(res).endswith("0 failed, 1 at the actuator's capacity"), res.output
     res = invoke("run", cfg, "--out", tmp_path / "out", "-q", "--capacity-ok")
@@ -238,7 +220,7 @@ def test_validate_refuses_a_broken_block_at_its_file_and_line(tmp_path, case):
     body = first if not second else first + "\n        " + second
     blk = tmp_path / "blk.py"
     blk.write_text(template.replace("{LINE}", body))
-    cfg = write(tmp_path, "b.yaml", SIGNALS + STUDIES[kind])
+    cfg = write(tmp_path, SIGNALS + STUDIES[kind], "b.yaml")
     res = invoke("validate", cfg)
     where = f"{blk}:{line_of(blk, second or first)}: "
     assert res.exit_code == 2 and where + message in res.output, res.output
@@ -254,7 +236,7 @@ def test_validate_refuses_a_broken_block_at_its_file_and_line(tmp_path, case):
 
 
 def test_validate_accepts_the_docs_example_block():
-    res = invoke("validate", ROOT / "docs" / "examples" / "extending.yaml")
+    res = invoke("validate", DOC_EXAMPLES / "extending.yaml")
     assert res.exit_code == 0, res.output
     assert "study 'extending' is valid: 5 runs" in res.output
 
@@ -266,7 +248,7 @@ def test_a_typing_error_only_numba_finds_is_named_at_the_blocks_line_by_validate
     blk = tmp_path / "blk.py"
     blk.write_text(INDEXES_A_FLOAT)
     where = f"{blk}:{line_of(blk, 'return s.gain[0] * dc')}: Broken.step: numba cannot compile it: "
-    cfg = write(tmp_path, "b.yaml", SIGNALS + "controllers:\n  im: {}\n  mine: {block: blk.py:Broken}\n")
+    cfg = write(tmp_path, SIGNALS + "controllers:\n  im: {}\n  mine: {block: blk.py:Broken}\n", "b.yaml")
     res = invoke("validate", cfg)
     assert res.exit_code == 2 and where in res.output and "getitem(float64" in res.output, res.output
     assert str(CACHE_DIR) not in res.output and "rths_probe_" not in res.output, res.output

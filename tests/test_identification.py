@@ -7,12 +7,11 @@ import naive
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import invoke
 from scipy import signal as sps
-from typer.testing import CliRunner
 
 from rths.blocks.kernels.kalman import kf_pass
 from rths.bundled import example_path
-from rths.cli import app
 from rths.controllers import NoneController
 from rths.identification import fit_nominal_models, fit_pct, kfadc_theta0, run_identification_test, simulate_model
 from rths.nominal import PAPER_TABLE4, inverse_coefficients
@@ -23,19 +22,19 @@ from rths.study import load_study
 
 FS = 1024.0
 CHIRP = ChirpSignal(type="chirp", f0_hz=0.1, f1_hz=10.0, amplitude_m=0.005, duration_s=60.0)
-cli = CliRunner()
 
 
 @pytest.fixture(scope="module")
 def paper_identification(tmp_path_factory):
     """example:paper/identification on the default plant, run once for this module."""
     out = tmp_path_factory.mktemp("ident")
-    res = cli.invoke(app, ["identify", "example:paper/identification", "--out", str(out), "-q"])
+    res = invoke("identify", "example:paper/identification", "--out", out, "-q")
     assert res.exit_code == 0, res.output
     folder = out / "identification"
     return folder, pd.read_parquet(folder / "nominal_models.parquet"), json.loads((folder / "summary.json").read_text())
 
 
+@pytest.mark.slow
 def test_known_linear_system_is_identified_back():
     # the paper's own G0,3 simulated with scipy.signal (ZOH at f_s) on the sampled chirp
     u = CHIRP.generate(FS)
@@ -126,13 +125,14 @@ def test_identification_outputs(paper_identification):
 def test_tracking_study_uses_exactly_the_identified_coefficients(paper_identification, tmp_path):
     folder, models, _ = paper_identification
     row = models.set_index("order").loc[3]
+    numerator, denominator = [float(v) for v in row.numerator], [float(v) for v in row.denominator]
     body = textwrap.dedent(f"""\
         study: from_ident
         signals:
           sine: {{type: sine, frequency_hz: 2.0, amplitude_m: 0.005, duration_s: 1.0}}
         controllers:
           im_identified: {{type: im, nominal: {{from: {folder}, order: 3}}}}
-          im_explicit: {{type: im, nominal: {{numerator: {[float(v) for v in row.numerator]}, denominator: {[float(v) for v in row.denominator]}}}}}
+          im_explicit: {{type: im, nominal: {{numerator: {numerator}, denominator: {denominator}}}}}
           aem_ac: {{x0: {{from: {folder}, estimator: kf}}}}
         """)
     cfg = tmp_path / "s.yaml"
@@ -143,7 +143,7 @@ def test_tracking_study_uses_exactly_the_identified_coefficients(paper_identific
     assert "order 3" in nominal["source"]
     summary = json.loads((folder / "summary.json").read_text())
     assert study.runs[2]["params"]["controller"]["x0"] == summary["x0_kf"]
-    res = cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "out"), "-q"])
+    res = invoke("run", cfg, "--out", tmp_path / "out", "-q")
     assert res.exit_code == 0, res.output
     df = pd.read_parquet(tmp_path / "out" / "from_ident" / "indicators.parquet").set_index("controller")
     for col in ["j1_delay_ms", "j2_nrms_pct", "j3_peak_pct"]:
@@ -160,7 +160,7 @@ def test_bad_identification_reference_fails_before_any_run(paper_identification,
     cfg = tmp_path / "s.yaml"
     cfg.write_text("study: s\nsignals:\n  a: {type: sine, frequency_hz: 2, amplitude_m: 0.005, duration_s: 1}\n"
                    f"controllers:\n  im:\n    nominal: {ref.replace('IDENT', str(folder))}\n")
-    res = cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "out")])
+    res = invoke("run", cfg, "--out", tmp_path / "out")
     assert res.exit_code == 2
     assert f"{cfg}:6: controllers.im.nominal" in res.output and words in res.output
     assert not (tmp_path / "out").exists()
@@ -173,7 +173,7 @@ def test_malformed_identification_result(tmp_path):
     cfg = tmp_path / "s.yaml"
     cfg.write_text("study: s\nsignals:\n  a: {type: sine, frequency_hz: 2, amplitude_m: 0.005, duration_s: 1}\n"
                    f"controllers:\n  im: {{nominal: {{from: {bad}, order: 2}}}}\n")
-    res = cli.invoke(app, ["validate", str(cfg)])
+    res = invoke("validate", cfg)
     assert res.exit_code == 2 and "nominal_models.parquet" in res.output and "not a readable Parquet" in res.output
 
 
@@ -185,15 +185,16 @@ def test_malformed_identification_result(tmp_path):
 def test_bad_identification_config(tmp_path, edit, field):
     cfg = tmp_path / "i.yaml"
     cfg.write_text(f"study: i\nkind: identify\nidentification:\n  {edit}\n")
-    res = cli.invoke(app, ["identify", str(cfg), "--out", str(tmp_path / "out")])
+    res = invoke("identify", cfg, "--out", tmp_path / "out")
     assert res.exit_code == 2 and f"{cfg}:" in res.output and field in res.output
 
 
 def test_identify_command_rejects_a_tracking_study(tmp_path):
-    res = cli.invoke(app, ["identify", str(example_path("quickstart")), "--out", str(tmp_path)])
+    res = invoke("identify", example_path("quickstart"), "--out", tmp_path)
     assert res.exit_code == 2 and "expected identify" in res.output
 
 
+@pytest.mark.slow
 def test_a_chirp_below_the_dynamics_gives_weak_models_not_silent_ones():
     # 0.1-0.5 Hz does not excite the plant's 10-100 Hz dynamics: orders 3-4 add nothing
     sig = CHIRP.model_copy(update={"f1_hz": 0.5})

@@ -4,9 +4,9 @@ included), no module much over 500 lines, and a command line that imports only w
 import ast
 import subprocess
 import sys
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from helpers import ROOT
+
 PACKAGE = ROOT / "rths"
 MAX_LINES = 560
 

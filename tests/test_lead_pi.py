@@ -10,17 +10,13 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
-from bench_blocks import ReplayPlant
+from helpers import invoke, replay_loop
 from pydantic import ValidationError
 from scipy import signal as sps
-from typer.testing import CliRunner
 
 from rths.blocks.builtin import BUILTIN
 from rths.blocks.builtin.lead_pi import LeadPiBlock, lead_pi_setup
-from rths.blocks.compose import Composition
 from rths.blocks.protocol import Context
-from rths.blocks.run import run_composition
-from rths.cli import app
 from rths.controllers import LeadPiController
 from rths.indicators import tracking_indicators
 from rths.plant import PlantParams
@@ -36,9 +32,7 @@ LEAD_NUM, LEAD_DEN = [50.8316, 8570.40], [1.0, 8570.40]
 
 def open_loop(spec, fs, d, dm):
     """The block's commands and histories in rths's composed (compiled) loop, d^m given."""
-    loop = run_composition(Composition(ReplayPlant, LeadPiBlock), {"plant": dm, "controller": spec},
-                           Context(float(fs), len(d)), np.ascontiguousarray(d), math.inf, math.inf)
-    assert loop.ok and loop.k_stop == len(d)
+    loop = replay_loop(LeadPiBlock, spec, fs, d, dm)
     state = loop.states[1]
     return loop.dc, state.dff, state.dfb
 
@@ -67,10 +61,15 @@ def twin(fs, d, dm, num=LEAD_NUM, den=LEAD_DEN, kp=2.0, ki=95.0, limit=None, qua
     bp, ap = sps.bilinear([kp, ki], [1.0, 0.0], fs)
     bl, al, bp, ap = (list(map(float, np.atleast_1d(v) / np.atleast_1d(a)[0])) for v, a in
                       ((bl, al), (al, al), (bp, ap), (ap, ap)))
-    dac = (lambda v: saturate(exact_round(v, quantum) if quantum else v, limit) if limit else
-           (exact_round(v, quantum) if quantum else v))
-    adc = (lambda v: (exact_round(saturate(v, limit) if limit else v, quantum) if quantum else
-                      (saturate(v, limit) if limit else v)))
+
+    def dac(v):  # quantise, then saturate
+        v = exact_round(v, quantum) if quantum else v
+        return saturate(v, limit) if limit else v
+
+    def adc(v):  # saturate, then quantise
+        v = saturate(v, limit) if limit else v
+        return exact_round(v, quantum) if quantum else v
+
     u1 = y1 = e1 = v1 = 0.0
     yp_out, dc = [], []
     for u, m in zip(map(float, d), map(float, dm)):
@@ -300,10 +299,10 @@ def test_a_config_names_the_bad_lead_polynomial_and_its_line(tmp_path):
         """)
     cfg = tmp_path / "lead.yaml"
     cfg.write_text(text)
-    res = CliRunner().invoke(app, ["validate", str(cfg)])
+    res = invoke("validate", cfg)
     assert res.exit_code == 2, res.output
     assert f"{cfg}:12: controllers.mine.lead_denominator: expected a first-order s-polynomial" in res.output, res.output
     assert "controllers.lead_pi" not in res.output  # `lead_pi: {}` takes its type from its name
     cfg.write_text(text.replace("[1.0, 8570.4, 3.0]", "[1.0, 8570.4]"))
-    res = CliRunner().invoke(app, ["validate", str(cfg)])
+    res = invoke("validate", cfg)
     assert res.exit_code == 0, res.output

@@ -7,36 +7,22 @@ the test with its traceback (CliRunner keeps it in ``res.exception``; the exit c
 import re
 import shutil
 import textwrap
-from pathlib import Path
 
 import pytest
-from typer.testing import CliRunner
+from helpers import DOC_EXAMPLES, invoke, write
 
-from rths.cli import app
 from rths.errors import ConfigError
 from rths.study import load_studies, load_study
 from rths.study.locations import CATCH_ALL_SWITCH, INTERNAL_ERROR
 
-ROOT = Path(__file__).resolve().parents[1]
-cli = CliRunner()
+pytestmark = pytest.mark.usefixtures("no_catch_all")  # tests/conftest.py
 
 SINE = "{type: sine, frequency_hz: 2.0, amplitude_m: 0.005, duration_s: 1.0}"
 
 
-@pytest.fixture(autouse=True)
-def no_catch_all(monkeypatch):
-    monkeypatch.setenv(CATCH_ALL_SWITCH, "1")
-
-
-def write(folder, text, name="c.yaml"):
-    p = Path(folder) / name
-    p.write_text(textwrap.dedent(text))
-    return p
-
-
 def refused(path, *extra):
     """`rths validate PATH ...`: exit 2 with rths's own messages; their lines."""
-    res = cli.invoke(app, ["validate", str(path), *map(str, extra)])
+    res = invoke("validate", path, *extra)
     assert res.exception is None or isinstance(res.exception, SystemExit), res.exception  # no internal error
     assert res.exit_code == 2, res.output
     assert INTERNAL_ERROR not in res.output and "Traceback" not in res.output, res.output
@@ -87,7 +73,8 @@ def test_a_sample_rate_of_1e308(tmp_path):
 
 def test_an_identification_at_1e308_hz(tmp_path):
     # validated without a word; `rths identify` would then ask for inf samples
-    cfg = write(tmp_path, "study: i\nkind: identify\nsample_rate_hz: 1e308\nidentification: {delay_test: {duration_s: 2}}\n")
+    cfg = write(tmp_path, "study: i\nkind: identify\nsample_rate_hz: 1e308\n"
+                          "identification: {delay_test: {duration_s: 2}}\n")
     assert refused(cfg) == [
         f"{cfg}:3: identification.signal: 60 s at 1e+308 Hz is inf ticks; expected at most 20000000 (shorten "
         f"duration_s or lower sample_rate_hz)",
@@ -332,7 +319,7 @@ def test_a_sweep_of_a_list_element(tmp_path):
         kinds = [s["type"] for s in run["params"]["sensors"]]
         assert kinds == ["converter", "converter", "band_limited_noise"]  # the list stays a list of three
         assert run["params"]["sensors"][2]["enabled"] is enabled
-    assert cli.invoke(app, ["validate", str(cfg)]).exit_code == 0
+    assert invoke("validate", cfg).exit_code == 0
 
 
 def test_a_swept_list_element_reports_the_sweep_line_once(tmp_path):
@@ -439,14 +426,14 @@ def test_unknown_keys_say_did_you_mean(tmp_path):
     multi = write(tmp_path, "studies: [{study: a}]\ndefault: {}\n", "m2.yaml")
     assert refused(multi) == [f"{multi}:1: a multi-study file holds `studies:` (a list of studies) and an optional "
                               f"`defaults:` mapping; unknown key 'default'; did you mean 'defaults'?"]
-    ref = write(tmp_path, f"study: r\nsignals: {{sine: {SINE}}}\ncontrollers: {{im: {{nominal: {{from: x, ordr: 2}}}}}}\n",
-                "r.yaml")
+    ref = write(tmp_path, f"study: r\nsignals: {{sine: {SINE}}}\n"
+                          "controllers: {im: {nominal: {from: x, ordr: 2}}}\n", "r.yaml")
     assert refused(ref) == [f"{ref}:3: controllers.im.nominal: expected {{from, order}}, found keys ['from', 'ordr'] "
                             f"(unknown key 'ordr'; did you mean 'order'?)"]  # and not a second error for the field
 
 
 def test_unknown_keys_of_a_user_block_say_did_you_mean(tmp_path):
-    shutil.copy(ROOT / "docs" / "examples" / "phase_lead_pi.py", tmp_path / "phase_lead_pi.py")
+    shutil.copy(DOC_EXAMPLES / "phase_lead_pi.py", tmp_path / "phase_lead_pi.py")
     cfg = write(tmp_path, f"""\
         study: b
         signals: {{sine: {SINE}}}
@@ -488,7 +475,7 @@ def test_the_catch_all_names_the_file_and_the_site_and_its_switch_turns_it_off(t
             (loc, msg), = exc.value.issues
             assert loc == str(cfg) and re.fullmatch(rf"{INTERNAL_ERROR} \(RuntimeError at load\.py:\d+: a bug\); "
                                                     rf"please report it", msg), msg
-            res = cli.invoke(app, ["validate", str(cfg)])
+            res = invoke("validate", cfg)
             assert res.exit_code == 2 and INTERNAL_ERROR in res.output
             m.setenv(CATCH_ALL_SWITCH, "1")
             with pytest.raises(RuntimeError, match="a bug"):

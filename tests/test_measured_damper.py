@@ -7,19 +7,13 @@ import naive
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import invoke
 from measured_files import damper_rig
-from typer.testing import CliRunner
 
-from rths.cli import app
 from rths.measured.damper_fit import DamperFitConfig, bouc_wen_E, fit_damper, load_tests
 from rths.plant import DamperParams
 
-cli = CliRunner()
 TRUE = DamperParams()
-
-
-def invoke(*args):
-    return cli.invoke(app, [str(a) for a in args])
 
 
 def test_bouc_wen_path_kernel_matches_the_naive_twin(rng):

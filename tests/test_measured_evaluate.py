@@ -12,18 +12,12 @@ import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
+from helpers import invoke
 from measured_files import tracking_run, write_mat, write_parquet, write_text
-from typer.testing import CliRunner
 
-from rths.cli import app
 from rths.indicators import IndicatorSettings, tracking_indicators
 
-cli = CliRunner()
 J = ["j1_delay_ms", "j2_nrms_pct", "j3_peak_pct", "ate_max_mm", "ate_mean_mm"]
-
-
-def invoke(*args):
-    return cli.invoke(app, [str(a) for a in args])
 
 
 @pytest.fixture(scope="module")
@@ -129,6 +123,7 @@ def test_rths_history_files_evaluate_to_their_own_rows(tmp_path):
                     assert got[c] == want[c], (s["signal"], s["controller"], profile, c)
 
 
+@pytest.mark.slow
 def test_check_plot_and_report_work_on_tests(tmp_path, run):
     csv, _, par = _files(tmp_path, run)
     assert invoke("evaluate", csv, par, "--out", tmp_path / "a", "-q").exit_code == 0

@@ -103,7 +103,8 @@ def test_resample_to_the_controller_rate(tmp_path):
     rec = read_measured(write_parquet(tmp_path / "r.parquet", {"t_s": t, "d_m": x, "dm_m": x}),
                         DataSpec(resample_hz=1024))
     assert rec.fs == 1024 and rec.n == 2048
-    np.testing.assert_allclose(rec.signals["measured"][10:-10], x[::2][10:-10], atol=2e-5 * 0.005)  # FIR passband ripple
+    # the FIR's passband ripple
+    np.testing.assert_allclose(rec.signals["measured"][10:-10], x[::2][10:-10], atol=2e-5 * 0.005)
 
 
 def test_gaps_are_refused_or_interpolated(tmp_path):
@@ -158,9 +159,9 @@ def test_printed_time_rounding_is_not_jitter(tmp_path):
 # bad files: rths's error, the file and the line
 
 
-def _err(path, spec=DataSpec(), **kw):
+def _err(path, spec=None, **kw):
     with pytest.raises(InputFileError) as exc:
-        read_measured(path, spec, **kw)
+        read_measured(path, DataSpec() if spec is None else spec, **kw)
     assert str(path) in str(exc.value)
     return exc.value
 

@@ -7,25 +7,20 @@ import textwrap
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import invoke
 from measured_files import linear_rig, write_mat, write_text
-from typer.testing import CliRunner
 
-from rths.cli import app
 from rths.identification import IdentificationSettings, identify, load_identified_nominal
 
-cli = CliRunner()
 NUM, DEN = [9792.0], [1.0, 202.1, 9793.0]  # rths's G0,2 of the default plant
 NOISE = 2e-5  # m RMS on the response: 0.4 % of the 5 mm amplitude
-
-
-def invoke(*args):
-    return cli.invoke(app, [str(a) for a in args])
 
 
 def _coeffs(fit):
     return np.r_[fit.numerator, fit.denominator[1:]]
 
 
+@pytest.mark.slow
 def test_noisy_file_with_a_delay_gives_back_the_model_and_the_delay(tmp_path):
     t, u, y, _ = linear_rig(NUM, DEN, 1000.0, 30.0, delay_samples=3, noise_rms=NOISE)
     write_text(tmp_path / "rig.csv", {"Time [s]": t, "Command [mm]": 1e3 * u, "Measured [mm]": 1e3 * y}, fs=1000)
@@ -48,6 +43,7 @@ def test_noisy_file_with_a_delay_gives_back_the_model_and_the_delay(tmp_path):
     assert np.max(np.abs(_coeffs(fits0[1]) / np.r_[NUM, DEN[1:]] - 1)) > 0.1
 
 
+@pytest.mark.slow
 def test_resampled_file_equals_a_test_sampled_at_the_controller_rate(tmp_path):
     t, u, y, _ = linear_rig(NUM, DEN, 4096.0, 30.0, noise_rms=NOISE)
     write_mat(tmp_path / "fast.mat", {"cmd_m": u, "dm_m": y}, fs=4096.0)

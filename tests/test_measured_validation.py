@@ -6,23 +6,17 @@ import naive
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import invoke
 from measured_files import tracking_run, write_text
-from typer.testing import CliRunner
 
-from rths.cli import app
 from rths.identification import fit_pct
 from rths.measured.frf import xcorr_delay
 from rths.measured.validation import default_substeps, replay
 from rths.plant import ActuatorParams, DamperParams, PlantParams
 from rths.signals import ChirpSignal
 
-cli = CliRunner()
 FS = 1000.0
 RIG = PlantParams(actuator=ActuatorParams(m=100.0), damper=DamperParams(i=0.5))  # not the default plant
-
-
-def invoke(*args):
-    return cli.invoke(app, [str(a) for a in args])
 
 
 def _chirp(duration_s=20.0):

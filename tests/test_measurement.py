@@ -7,10 +7,9 @@ import textwrap
 import numpy as np
 import pandas as pd
 import pytest
-from typer.testing import CliRunner
+from helpers import invoke
 
 from rths.blocks.user import UserBlockSpec, resolve_block
-from rths.cli import app
 from rths.controllers import ProposedController
 from rths.indicators import tracking_indicators
 from rths.plant import PlantParams
@@ -18,7 +17,6 @@ from rths.sensors import BandLimitedNoise
 from rths.simulate import prepare_tracking, simulate_tracking
 
 FS = 1024.0
-cli = CliRunner()
 
 FILTERS = '''\
 from typing import NamedTuple
@@ -79,6 +77,7 @@ def chirp(seconds=4.0):
     return 0.004 * np.sin(2 * np.pi * (0.5 * t + 0.5 * t * t))
 
 
+@pytest.mark.slow
 def test_a_processing_sensor_changes_the_loop_not_the_recording(filters):
     d = chirp()
     ctrl = ProposedController(type="proposed")
@@ -120,7 +119,7 @@ def test_true_j_columns_beside_the_recorded_ones(tmp_path):
         save_histories: true
         """))
     out = tmp_path / "res"
-    r = cli.invoke(app, ["run", str(cfg), "--out", str(out), "-q"])
+    r = invoke("run", cfg, "--out", out, "-q")
     assert r.exit_code == 0, r.output
     (row,) = pd.read_parquet(out / "noisy" / "indicators.parquet").to_dict("records")
     h = pd.read_parquet(next((out / "noisy" / "histories").glob("*.parquet")))
@@ -131,12 +130,13 @@ def test_true_j_columns_beside_the_recorded_ones(tmp_path):
     assert row["j3_peak_true_pct"] == true["j3_peak_pct"] and row["j1_delay_true_ms"] == true["j1_delay_ms"]
     assert row["j2_nrms_true_pct"] < row["j2_nrms_pct"]  # the noise is in the recorded reading only
     # a study without measuring sensors has no such columns (d^m is the piston's position there)
-    cfg.write_text(cfg.read_text().replace("sensors: [{type: band_limited_noise, displacement_power: 1e-11, seed: 4}]\n",
-                                           ""))
-    r = cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "res2"), "-q"])
+    sensors = "sensors: [{type: band_limited_noise, displacement_power: 1e-11, seed: 4}]\n"
+    cfg.write_text(cfg.read_text().replace(sensors, ""))
+    r = invoke("run", cfg, "--out", tmp_path / "res2", "-q")
     assert "j2_nrms_true_pct" not in pd.read_parquet(tmp_path / "res2" / "noisy" / "indicators.parquet").columns
 
 
+@pytest.mark.slow
 def test_lanes_with_a_processing_sensor_equal_single_runs(filters):
     from rths.blocks.ensemble import run_lanes
 

@@ -6,9 +6,8 @@ its printing and its figure."""
 import numpy as np
 import pandas as pd
 import pytest
-from typer.testing import CliRunner
+from helpers import invoke
 
-from rths.cli import app
 from rths.results.paired import (
     bootstrap_ci,
     bootstrap_rng,
@@ -20,7 +19,6 @@ from rths.results.paired import (
 )
 from rths.study import load_study
 
-cli = CliRunner()
 INF = np.inf
 
 
@@ -261,13 +259,13 @@ def test_every_controller_sees_the_same_plants_records_and_noise(tmp_path):
     # the draws do not depend on the controllers: removing one, adding one, reordering
     for ctrls in ("  proposed: {kp: 2.0}\n", "  proposed: {kp: 2.0}\n  im: {}\n  aem_ac: {}\n"):
         other = _draws(load_study(_write(tmp_path, ctrls, "d.yaml")))
-        for (s, case, ctrl), plant in other.items():
+        for (s, case, _ctrl), plant in other.items():
             assert plant == draws[(s, case, "proposed")]
 
 
 def test_perturbed_run_writes_prints_and_plots_the_paired_summary(tmp_path):
     cfg = _write(tmp_path, "  aem_ac: {}\n  proposed: {kp: 2.0}\n")
-    res = cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "out")])
+    res = invoke("run", cfg, "--out", tmp_path / "out")
     assert res.exit_code == 0, res.output
     assert "paired comparison" in res.output and "wins vs aem_ac" in res.output
     folder = tmp_path / "out" / "mc"
@@ -285,21 +283,21 @@ def test_perturbed_run_writes_prints_and_plots_the_paired_summary(tmp_path):
     assert row["q90"] == pytest.approx(np.quantile(a, 0.9))
     # bit for bit again
     before = (folder / "paired.parquet").read_bytes()
-    assert cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "out"), "-q"]).exit_code == 0
+    assert invoke("run", cfg, "--out", tmp_path / "out", "-q").exit_code == 0
     assert (folder / "paired.parquet").read_bytes() == before
-    res = cli.invoke(app, ["plot", str(folder)])
+    res = invoke("plot", folder)
     assert res.exit_code == 0, res.output
     assert (folder / "figures" / "j_distribution_mc.png").is_file()
     bars = folder / "figures" / "j_bars_mc.png"
     assert bars.is_file()  # one bar per controller over the samples, not one per sample
-    res = cli.invoke(app, ["report", str(folder)])
+    res = invoke("report", folder)
     assert res.exit_code == 0 and "Paired comparison" in (folder / "report.html").read_text()
 
 
 def test_an_unperturbed_study_writes_no_paired_table(tmp_path):
     cfg = tmp_path / "p.yaml"
     cfg.write_text(PERTURBED.replace("CONTROLLERS", "  im: {}\n").split("perturb:")[0])
-    assert cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "o"), "-q"]).exit_code == 0
+    assert invoke("run", cfg, "--out", tmp_path / "o", "-q").exit_code == 0
     assert not (tmp_path / "o" / "mc" / "paired.parquet").exists()
 
 
@@ -307,14 +305,14 @@ def test_comparison_settings_are_checked(tmp_path):
     cfg = _write(tmp_path, "  im: {}\n")
     cfg.write_text(cfg.read_text().replace("comparison: {bootstrap: 200}",
                                            "comparison: {quantiles: [0.5, 1.5], indicators: [J2]}"))
-    res = cli.invoke(app, ["validate", str(cfg)])
+    res = invoke("validate", cfg)
     assert res.exit_code == 2
     assert f"{cfg}:" in res.output and "comparison.quantiles" in res.output and "comparison.indicators" in res.output
 
 
 def test_the_bundled_monte_carlo_example_on_a_few_plants(tmp_path):
-    res = cli.invoke(app, ["run", "example:robust/monte_carlo", "--out", str(tmp_path), "--set", "perturb.samples=3",
-                           "--set", "vrths.duration_s=1", "--set", "comparison.bootstrap=50"])
+    res = invoke("run", "example:robust/monte_carlo", "--out", tmp_path, "--set", "perturb.samples=3",
+                 "--set", "vrths.duration_s=1", "--set", "comparison.bootstrap=50")
     assert res.exit_code == 0, res.output
     paired = pd.read_parquet(tmp_path / "monte_carlo" / "paired.parquet")
     assert list(dict.fromkeys(paired["controller"])) == ["paper", "tuned"]
@@ -368,7 +366,7 @@ def test_a_perturbed_run_with_the_nominal_writes_honest_paired_numbers(tmp_path)
     cfg = _with_nominal(_write(tmp_path, "  im: {}\n  aem_ac: {}\n"))
     cfg.write_text(cfg.read_text().replace("comparison: {bootstrap: 200}",
                                            "comparison: {bootstrap: 400, indicators: [j2_nrms_pct, j3_peak_pct]}"))
-    res = cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "out")])
+    res = invoke("run", cfg, "--out", tmp_path / "out")
     assert res.exit_code == 0, res.output
     assert "nominal im" in res.output and "nominal aem_ac" in res.output
     folder = tmp_path / "out" / "mc"

@@ -30,6 +30,7 @@ def _modes(root):
     return {p.relative_to(root).as_posix(): stat.S_IMODE(p.stat().st_mode) for p in root.rglob("*") if p.is_file()}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mask, mode", [(0o022, 0o644), (0o077, 0o600)])
 def test_results_figures_and_report_have_the_umask(tmp_path, mask, mode):
     cfg = tmp_path / "perms.yaml"

@@ -135,7 +135,7 @@ def test_plant_advance_matches_dop853(rng):
     for _ in range(5):
         s0 = random_state(rng)
         xc = rng.uniform(-1e-2, 1e-2)
-        sol = solve_ivp(lambda t, y: plant_rhs(y, xc, pl), (0.0, t_eval[-1]), s0, method="DOP853",
+        sol = solve_ivp(lambda t, y, xc=xc: plant_rhs(y, xc, pl), (0.0, t_eval[-1]), s0, method="DOP853",
                         rtol=1e-10, atol=1e-14 * STATE_SCALE, t_eval=t_eval)
         assert sol.success
         ref = sol.y.T
@@ -158,7 +158,7 @@ def test_one_tick_matches_dop853_with_fourth_order(rng):
     for _ in range(60):
         s0 = random_state(rng)
         xc = rng.uniform(-1e-2, 1e-2)
-        sol = solve_ivp(lambda t, y: plant_rhs(y, xc, pl), (0.0, 1.0 / FS), s0, method="DOP853",
+        sol = solve_ivp(lambda t, y, xc=xc: plant_rhs(y, xc, pl), (0.0, 1.0 / FS), s0, method="DOP853",
                         rtol=1e-13, atol=1e-17 * STATE_SCALE, dense_output=True)
         path = sol.sol(np.linspace(0.0, 1.0 / FS, 400))
         errs = []

@@ -14,15 +14,14 @@ import textwrap
 from pathlib import Path
 
 import pytest
-import typer
-from typer.testing import CliRunner
+from helpers import group_app, invoke
 
 from rths import figures as figures_mod
-from rths.cli import app as rths_app
 from rths.commands import plots, report
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
-cli = CliRunner()
+
+APP = group_app(plots.register, report.register)  # plot and report, as the main CLI registers them
 
 TINY = """\
 study: tiny
@@ -51,31 +50,15 @@ identification:
 """
 
 
-def local_app():
-    app = typer.Typer()
-
-    @app.callback()
-    def main():
-        """plot and report, as the main CLI will register them"""
-
-    plots.register(app)
-    report.register(app)
-    return app
-
-
-def invoke(*args):
-    return cli.invoke(local_app(), [str(a) for a in args])
-
-
 @pytest.fixture(scope="module")
 def results(tmp_path_factory):
     base = tmp_path_factory.mktemp("plots_report")
     (base / "tiny.yaml").write_text(textwrap.dedent(TINY))
     (base / "ident.yaml").write_text(textwrap.dedent(IDENT))
     root = base / "results"
-    res = cli.invoke(rths_app, ["run", str(base / "tiny.yaml"), "--out", str(root), "--quiet"])
+    res = invoke("run", base / "tiny.yaml", "--out", root, "--quiet")
     assert res.exit_code == 0, res.output
-    res = cli.invoke(rths_app, ["identify", str(base / "ident.yaml"), "--out", str(root), "--quiet"])
+    res = invoke("identify", base / "ident.yaml", "--out", root, "--quiet")
     assert res.exit_code == 0, res.output
     return root
 
@@ -83,7 +66,7 @@ def results(tmp_path_factory):
 @pytest.fixture(scope="module")
 def figures(results):
     """`rths plot ROOT` with the default --out: each study's figures/ folder."""
-    res = invoke("plot", results)
+    res = invoke("plot", results, app=APP)
     assert res.exit_code == 0, res.output
     listed = [Path(line) for line in res.stdout.splitlines() if line.strip()]
     return listed
@@ -132,7 +115,7 @@ def test_plot_writes_expected_figures(results, figures):
 
 def test_plot_out_and_max_runs(results, tmp_path):
     out = tmp_path / "figs"
-    res = invoke("plot", results / "tiny", "--out", out, "--max-runs", "1")
+    res = invoke("plot", results / "tiny", "--out", out, "--max-runs", "1", app=APP)
     assert res.exit_code == 0, res.output
     names = sorted(p.name for p in out.iterdir())
     assert names == sorted(Path(line).name for line in res.stdout.splitlines())
@@ -159,18 +142,18 @@ def test_plot_skips_what_is_missing(results, tmp_path):
 @pytest.mark.parametrize("command", ["plot", "report"])
 def test_bad_input_exits_2_naming_the_path(tmp_path, command):
     missing = tmp_path / "nowhere"
-    res = invoke(command, missing)
+    res = invoke(command, missing, app=APP)
     assert res.exit_code == 2
     assert str(missing) in res.output and "no such folder" in res.output
     assert "Traceback" not in res.output
     empty = tmp_path / "empty"
     empty.mkdir()
-    res = invoke(command, empty)
+    res = invoke(command, empty, app=APP)
     assert res.exit_code == 2 and str(empty) in res.output and "no rths results" in res.output
     broken = tmp_path / "broken"
     broken.mkdir()
     (broken / "indicators.parquet").write_bytes(b"not parquet")
-    res = invoke(command, broken)
+    res = invoke(command, broken, app=APP)
     assert res.exit_code == 2 and str(broken / "indicators.parquet") in res.output
     assert "Traceback" not in res.output
 
@@ -203,7 +186,7 @@ def test_report_is_one_self_contained_page(results, page):
 
 def test_report_cli_out(results, tmp_path):
     out = tmp_path / "sub" / "r.html"
-    res = invoke("report", results / "ident", "--out", out)
+    res = invoke("report", results / "ident", "--out", out, app=APP)
     assert res.exit_code == 0, res.output
     assert res.stdout.strip() == str(out)
     text = out.read_text(encoding="utf-8")

@@ -2,20 +2,16 @@
 configured run, names from the current config, counts of what was done."""
 
 import json
-import textwrap
 
 import pandas as pd
 import pytest
-from typer.testing import CliRunner
+from helpers import indicators, invoke, last_line, write
 
-from rths.cli import app
 from rths.columns import MEASUREMENT_COLUMNS
 from rths.results import store
 from rths.run import execute as execute_mod
 from rths.run.study import run_study
 from rths.study import load_study
-
-cli = CliRunner()
 
 BASE = """\
 study: trust
@@ -26,20 +22,6 @@ controllers:
   im: {nominal: {paper_table4: 2}}
   proposed: {kp: 2.0}
 """
-
-
-def write(tmp_path, text, name="study.yaml"):
-    p = tmp_path / name
-    p.write_text(textwrap.dedent(text))
-    return p
-
-
-def invoke(*args):
-    return cli.invoke(app, [str(a) for a in args])
-
-
-def table(out, study="trust"):
-    return pd.read_parquet(out / study / "indicators.parquet")
 
 
 def numbers(df):
@@ -53,10 +35,6 @@ def calls(monkeypatch):
     real = execute_mod.prepare_run
     monkeypatch.setattr(execute_mod, "prepare_run", lambda run, *a: seen.append(run["run_id"]) or real(run, *a))
     return seen
-
-
-def last_line(res):
-    return res.output.strip().splitlines()[-1]
 
 
 def test_identical_signals_and_controllers_each_get_their_row(tmp_path, calls):
@@ -74,7 +52,7 @@ def test_identical_signals_and_controllers_each_get_their_row(tmp_path, calls):
     assert res.exit_code == 0 and " 6 runs " in res.output, res.output
     res = invoke("run", cfg, "--out", tmp_path / "out", "-q")
     assert res.exit_code == 0, res.output
-    df = table(tmp_path / "out", "twins")
+    df = indicators(tmp_path / "out", "twins")
     assert len(df) == 6 and df.run_id.is_unique
     assert sorted(zip(df.signal, df.controller)) == sorted(
         (s, c) for s in "ab" for c in ("aem_ac", "same", "other"))
@@ -96,11 +74,11 @@ def test_identical_signals_and_controllers_each_get_their_row(tmp_path, calls):
 def test_renamed_signal_and_controller_show_their_new_names(tmp_path, calls):
     out = tmp_path / "out"
     assert invoke("run", write(tmp_path, BASE), "--out", out, "-q").exit_code == 0
-    before = table(out)
+    before = indicators(out, "trust")
     renamed = BASE.replace("sine:", "sine_2hz:").replace("proposed: {kp", "ffpi: {type: proposed, kp")
     res = invoke("run", write(tmp_path, renamed), "--out", out, "-q")
     assert res.exit_code == 0, res.output
-    after = table(out)
+    after = indicators(out, "trust")
     assert set(after.signal) == {"sine_2hz", "chirp"} and set(after.controller) == {"im", "ffpi"}
     assert len(after) == 4
     # the renamed runs are other configured runs (3 of 4); the numbers are the same
@@ -116,12 +94,13 @@ def test_a_changed_gain_recomputes_only_that_controllers_runs(tmp_path, calls):
     out = tmp_path / "out"
     cfg = write(tmp_path, BASE)
     assert invoke("run", cfg, "--out", out, "-q").exit_code == 0
-    ids = dict(zip(zip(table(out).signal, table(out).controller), table(out).run_id))
+    before = indicators(out, "trust")
+    ids = dict(zip(zip(before.signal, before.controller), before.run_id))
     calls.clear()
     res = invoke("run", cfg, "--out", out, "-q", "--set", "controllers.proposed.kp=1.5")
     assert res.exit_code == 0
     assert last_line(res).endswith("4 runs: 2 reused, 0 computed, 2 recomputed (stale), 0 failed")
-    after = table(out)
+    after = indicators(out, "trust")
     assert dict(zip(zip(after.signal, after.controller), after.run_id)) == ids  # ids untouched
     assert sorted(calls) == sorted(ids[(s, "proposed")] for s in ("sine", "chirp"))
     rec = json.loads((out / "trust" / "runs" / f"{ids[('sine', 'proposed')]}.json").read_text())
@@ -132,14 +111,14 @@ def test_a_changed_code_fingerprint_recomputes_everything(tmp_path, calls, monke
     out = tmp_path / "out"
     cfg = write(tmp_path, BASE)
     assert invoke("run", cfg, "--out", out, "-q").exit_code == 0
-    first = table(out)
+    first = indicators(out, "trust")
     calls.clear()
     other = dict(store.code_fingerprint(), sources="0000000000000000")
     monkeypatch.setattr(store, "code_fingerprint", lambda: other)
     res = invoke("run", cfg, "--out", out, "-q")
     assert last_line(res).endswith("4 runs: 0 reused, 0 computed, 4 recomputed (stale), 0 failed")
     assert len(calls) == 4
-    pd.testing.assert_frame_equal(numbers(first), numbers(table(out)))
+    pd.testing.assert_frame_equal(numbers(first), numbers(indicators(out, "trust")))
     rec = json.loads(next((out / "trust" / "runs").glob("*.json")).read_text())
     assert rec["code"]["sources"] == "0000000000000000"
 
@@ -164,13 +143,13 @@ def test_error_rows_are_retried(tmp_path, monkeypatch):
     monkeypatch.setattr(execute_mod, "prepare_run", flaky)
     res = invoke("run", cfg, "--out", out, "-q")
     assert res.exit_code == 1 and last_line(res).endswith("0 recomputed (stale), 2 failed")
-    df = table(out)
+    df = indicators(out, "trust")
     assert set(df.loc[df.controller == "im", "status"]) == {"error"}
     assert df.loc[df.controller == "im", "message"].str.contains("pump tripped").all()
     monkeypatch.setattr(execute_mod, "prepare_run", real)
     res = invoke("run", cfg, "--out", out, "-q")
     assert last_line(res).endswith("4 runs: 2 reused, 0 computed, 2 recomputed (stale), 0 failed")
-    assert set(table(out).status) == {"ok"}
+    assert set(indicators(out, "trust").status) == {"ok"}
 
 
 @pytest.mark.parametrize("damage", ["truncate", "garbage", "checksum", "shape", "empty", "binary"])
@@ -178,7 +157,7 @@ def test_a_damaged_run_file_is_recomputed_never_trusted(tmp_path, calls, damage)
     out = tmp_path / "out"
     cfg = write(tmp_path, BASE)
     assert invoke("run", cfg, "--out", out, "-q").exit_code == 0
-    first = table(out)
+    first = indicators(out, "trust")
     f = out / "trust" / "runs" / f"{first.run_id[0]}.json"
     text = f.read_text()
     if damage == "truncate":
@@ -201,7 +180,7 @@ def test_a_damaged_run_file_is_recomputed_never_trusted(tmp_path, calls, damage)
     assert calls == [first.run_id[0]]
     assert last_line(res).endswith("4 runs: 3 reused, 0 computed, 1 recomputed (stale), 0 failed")
     assert "unreadable or failed its checksum" in res.output
-    pd.testing.assert_frame_equal(numbers(first), numbers(table(out)))
+    pd.testing.assert_frame_equal(numbers(first), numbers(indicators(out, "trust")))
 
 
 def test_fresh_recomputes_everything(tmp_path, calls):
@@ -239,7 +218,7 @@ def test_histories_of_equal_computations_are_each_written(tmp_path):
         """)
     out = tmp_path / "out"
     assert invoke("run", cfg, "--out", out, "-q").exit_code == 0
-    df = table(out, "twinhist").set_index("signal")
+    df = indicators(out, "twinhist").set_index("signal")
     hist = out / "twinhist" / "histories"
     assert (hist / f"{df.loc['b', 'run_id']}.parquet").is_file()
     assert not (hist / f"{df.loc['a', 'run_id']}.parquet").exists()

@@ -11,14 +11,12 @@ import time
 
 import pandas as pd
 import pytest
-from typer.testing import CliRunner
+from helpers import indicators, invoke, rths_process, write
 
-from rths.cli import app
 from rths.columns import MEASUREMENT_COLUMNS
 from rths.run import execute as execute_mod
 from rths.study import load_study
 
-cli = CliRunner()
 MEASURED = MEASUREMENT_COLUMNS  # timings differ between executions; every other column must not
 
 SWEEP = """\
@@ -42,27 +40,20 @@ perturb:
 """
 
 
-def write(tmp_path, text=SWEEP):
-    cfg = tmp_path / "scale.yaml"
-    cfg.write_text(text)
-    return cfg
-
-
 def table(out):
-    df = pd.read_parquet(out / "scale" / "indicators.parquet")
+    df = indicators(out, "scale")
     return df[[c for c in df.columns if c not in MEASURED]]
 
 
 def run(cfg, out, *extra, exit_code=0):
-    res = cli.invoke(app, ["run", str(cfg), "--out", str(out), "-q", *extra])
+    res = invoke("run", cfg, "--out", out, "-q", *extra)
     assert res.exit_code == exit_code, res.output
     return table(out)
 
 
 def run_subprocess(cfg, out, *extra):
     # Dask's event loops are kept out of the test process (one LocalCluster per process)
-    proc = subprocess.run([sys.executable, "-m", "rths", "run", str(cfg), "--out", str(out), "-q", *extra],
-                          capture_output=True, text=True, timeout=600)
+    proc = rths_process("run", cfg, "--out", out, "-q", *extra)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     return table(out)
 
@@ -72,20 +63,21 @@ LONG = SWEEP.replace("samples: 2", "samples: 10").replace("duration_s: 1.0", "du
 
 
 def test_expansion_and_seeds(tmp_path):
-    study = load_study(write(tmp_path))
+    study = load_study(write(tmp_path, SWEEP))
     # 2 signals x (im + proposed x 4 kp x 2 zip) x 2 draws
     assert len(study.runs) == 2 * (1 + 4 * 2) * 2
     seeds = {r["params"]["seed"] for r in study.runs}
     assert len(seeds) == 2
     # same study seed, same draws; another seed, other draws
-    again = load_study(write(tmp_path))
+    again = load_study(write(tmp_path, SWEEP))
     assert [r["run_id"] for r in again.runs] == [r["run_id"] for r in study.runs]
     other = load_study(write(tmp_path, SWEEP.replace("seed: 7", "seed: 8")))
     assert {r["params"]["seed"] for r in other.runs}.isdisjoint(seeds)
 
 
+@pytest.mark.slow
 def test_serial_processes_and_dask_give_identical_tables(tmp_path):
-    cfg = write(tmp_path)
+    cfg = write(tmp_path, SWEEP)
     serial = run(cfg, tmp_path / "serial", "--executor", "serial")
     pool = run(cfg, tmp_path / "pool", "--jobs", "2")
     dask = run_subprocess(cfg, tmp_path / "dask", "--executor", "dask", "--local-workers", "2")
@@ -95,6 +87,7 @@ def test_serial_processes_and_dask_give_identical_tables(tmp_path):
     assert serial["seed"].nunique() == 2 and serial["plant.actuator.m"].nunique() == 2
 
 
+@pytest.mark.slow
 def test_sigkill_at_a_random_moment_then_resume_gives_the_same_table(tmp_path):
     cfg = write(tmp_path, LONG)
     reference = run(cfg, tmp_path / "ref", "--executor", "serial")
@@ -117,7 +110,7 @@ def test_sigkill_at_a_random_moment_then_resume_gives_the_same_table(tmp_path):
 
 
 def test_a_run_that_raises_leaves_the_others_intact(tmp_path, monkeypatch):
-    cfg = write(tmp_path)
+    cfg = write(tmp_path, SWEEP)
     real = execute_mod.prepare_run
 
     def flaky(p, base_dir, row):
@@ -133,6 +126,7 @@ def test_a_run_that_raises_leaves_the_others_intact(tmp_path, monkeypatch):
     assert (df[df.status != "error"].status == "ok").all() and len(df) == 36
 
 
+@pytest.mark.slow
 def test_a_dask_worker_killed_mid_sweep_loses_no_run(tmp_path):
     cfg = write(tmp_path, LONG)
     reference = run(cfg, tmp_path / "ref", "--executor", "serial")
@@ -162,25 +156,25 @@ def test_a_dask_worker_killed_mid_sweep_loses_no_run(tmp_path):
 
 
 def test_executor_options_are_checked(tmp_path):
-    cfg = write(tmp_path)
-    res = cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path), "--local-workers", "2"])
+    cfg = write(tmp_path, SWEEP)
+    res = invoke("run", cfg, "--out", tmp_path, "--local-workers", "2")
     assert res.exit_code == 2 and "--executor dask" in res.output
-    res = cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path), "--executor", "mpi"])
+    res = invoke("run", cfg, "--out", tmp_path, "--executor", "mpi")
     assert res.exit_code == 2 and "expected auto, serial, processes or dask" in res.output
 
 
 def test_bad_perturbation(tmp_path):
     cfg = write(tmp_path, SWEEP.replace("{dist: normal, rel_std: 0.05}", "{dist: normal}"))
-    res = cli.invoke(app, ["validate", str(cfg)])
+    res = invoke("validate", cfg)
     assert res.exit_code == 2 and "perturb.params.plant.actuator.m" in res.output and "std or rel_std" in res.output
     cfg = write(tmp_path, SWEEP.replace("plant.actuator.m:", "plant.model:"))
-    res = cli.invoke(app, ["validate", str(cfg)])
+    res = invoke("validate", cfg)
     assert res.exit_code == 2 and "expected a numeric parameter" in res.output
 
 
 @pytest.mark.parametrize("name, runs", [("kf_initial", 33 + 39 + 30), ("im_order", 24), ("error_model_size", 12)])
 def test_paper_parameter_study_configs_validate(name, runs):
-    res = cli.invoke(app, ["validate", f"example:paper/{name}"])
+    res = invoke("validate", f"example:paper/{name}")
     assert res.exit_code == 0, res.output
     counts = [int(w) for line in res.output.splitlines() for w, nxt in zip(line.split(), line.split()[1:])
               if nxt == "runs"]

@@ -6,14 +6,11 @@ import json
 import numpy as np
 import pandas as pd
 import pytest
-from typer.testing import CliRunner
+from helpers import invoke
 
-from rths.cli import app
 from rths.robust.sensitivity import saltelli_group, sample_seed, sobol_indices
 from rths.robust.settings import SensitivitySpec
 from rths.study import load_study
-
-cli = CliRunner()
 
 
 def ishigami(x, a=7.0, b=0.1):
@@ -73,7 +70,7 @@ def test_a_parameter_without_effect_has_zero_indices(tmp_path):
     cfg.write_text(SENS)
     study = load_study(cfg)
     assert len(study.runs) == 8 * 4
-    res = cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "out")])
+    res = invoke("run", cfg, "--out", tmp_path / "out")
     assert res.exit_code == 0, res.output
     assert "Sobol indices of j2_nrms_pct" in res.output
     folder = tmp_path / "out" / "sens"
@@ -85,23 +82,25 @@ def test_a_parameter_without_effect_has_zero_indices(tmp_path):
     assert t.loc["plant.damper.i", "S1"] == 0.0 and t.loc["plant.damper.i", "ST"] == 0.0
     assert t.loc["plant.actuator.m", "ST"] > 0.5
     assert t.loc["plant.actuator.m", "low"] == pytest.approx(56.0) and t.loc["plant.actuator.m", "high"] == 104.0
-    res = cli.invoke(app, ["plot", str(folder)])
+    res = invoke("plot", folder)
     assert res.exit_code == 0 and (folder / "figures" / "sobol_sens.png").is_file()
     before = (folder / "sensitivity.parquet").read_bytes()
-    assert cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "out"), "-q"]).exit_code == 0
+    assert invoke("run", cfg, "--out", tmp_path / "out", "-q").exit_code == 0
     assert (folder / "sensitivity.parquet").read_bytes() == before
 
 
 def test_failed_runs_give_no_indices_unless_penalised(tmp_path):
     # a stroke limit below the 5 mm amplitude ends some runs as diverged
-    text = SENS.replace("    plant.damper.i: {low: 0.0, high: 2.0}\n", "    plant.stroke_limit: {low: 0.003, high: 0.02}\n")
+    text = SENS.replace("    plant.damper.i: {low: 0.0, high: 2.0}\n",
+                        "    plant.stroke_limit: {low: 0.003, high: 0.02}\n")
     cfg = tmp_path / "s.yaml"
     cfg.write_text(text)
-    assert cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "a"), "-q"]).exit_code == 1  # runs diverged
+    assert invoke("run", cfg, "--out", tmp_path / "a", "-q").exit_code == 1  # runs diverged
     t = pd.read_parquet(tmp_path / "a" / "sens" / "sensitivity.parquet")
     assert (t["n_failed"] > 0).all() and t["S1"].isna().all()
-    cfg.write_text(text.replace("  indicator: j2_nrms_pct\n", "  indicator: j2_nrms_pct\n  failure: {penalty: 100.0}\n"))
-    assert cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "b"), "-q"]).exit_code == 1  # (penalised)
+    cfg.write_text(text.replace("  indicator: j2_nrms_pct\n",
+                                "  indicator: j2_nrms_pct\n  failure: {penalty: 100.0}\n"))
+    assert invoke("run", cfg, "--out", tmp_path / "b", "-q").exit_code == 1  # (penalised)
     t = pd.read_parquet(tmp_path / "b" / "sens" / "sensitivity.parquet").set_index("parameter")
     assert np.isfinite(t["ST"]).all() and t.loc["plant.stroke_limit", "ST"] > 0.5
 
@@ -115,13 +114,13 @@ def test_failed_runs_give_no_indices_unless_penalised(tmp_path):
 def test_bad_sensitivity_settings_exit_2(tmp_path, old, new, message):
     cfg = tmp_path / "s.yaml"
     cfg.write_text(SENS.replace(old, new))
-    res = cli.invoke(app, ["validate", str(cfg)])
+    res = invoke("validate", cfg)
     assert res.exit_code == 2 and f"{cfg}:" in res.output and message in res.output, res.output
 
 
 def test_the_bundled_sensitivity_example_on_a_tiny_sample(tmp_path):
-    res = cli.invoke(app, ["run", "example:robust/sensitivity", "--out", str(tmp_path), "-q",
-                           "--set", "sensitivity.samples=2", "--set", "vrths.duration_s=1"])
+    res = invoke("run", "example:robust/sensitivity", "--out", tmp_path, "-q",
+                 "--set", "sensitivity.samples=2", "--set", "vrths.duration_s=1")
     assert res.exit_code == 0, res.output
     t = pd.read_parquet(tmp_path / "sensitivity" / "sensitivity.parquet")
     assert len(t) == 7 and (t["n_runs"] == 2 * 9).all()

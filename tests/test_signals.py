@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from helpers import write
 from pydantic import TypeAdapter, ValidationError
 
 from rths.errors import InputFileError
@@ -101,18 +102,12 @@ def test_signal_validation():
 # ----------------------------------------------------------------------------------------------
 
 
-def write(tmp_path, text, name="sig.csv"):
-    p = tmp_path / name
-    p.write_text(text)
-    return p
-
-
 def test_csv_header_and_interpolation(tmp_path):
     """Header skipped; (0, 0), (0.3, 3), (1.0, 10) onto a 4 Hz grid: [0, 2.5, 5, 7.5, 10] (x 1e-3).
 
     The segment 0.3..1.0 s has slope 10/s: x(0.5) = 3 + 2 = 5, x(0.75) = 3 + 4.5 = 7.5.
     """
-    p = write(tmp_path, "time_s,displacement_m\n0.0,0.0\n0.3,3.0\n1.0,10.0\n")
+    p = write(tmp_path, "time_s,displacement_m\n0.0,0.0\n0.3,3.0\n1.0,10.0\n", "sig.csv")
     t, x = read_displacement_csv(p)
     np.testing.assert_array_equal(t, [0.0, 0.3, 1.0])
     np.testing.assert_array_equal(x, [0.0, 3.0, 10.0])
@@ -130,7 +125,7 @@ def test_csv_time_offset_duration_and_relative_path(tmp_path):
 
 
 def test_csv_blank_lines_and_no_header(tmp_path):
-    p = write(tmp_path, "0,1\n\n0.5,2\n1.0,3\n")
+    p = write(tmp_path, "0,1\n\n0.5,2\n1.0,3\n", "sig.csv")
     t, x = read_displacement_csv(p)
     np.testing.assert_array_equal(t, [0.0, 0.5, 1.0])
     np.testing.assert_array_equal(x, [1.0, 2.0, 3.0])
@@ -155,7 +150,7 @@ def test_csv_missing_file(tmp_path):
     ("0.0,1.0\n0.5\n", 2, "2 columns"),
 ])
 def test_csv_errors_name_file_and_line(tmp_path, text, line, words):
-    p = write(tmp_path, text)
+    p = write(tmp_path, text, "sig.csv")
     with pytest.raises(InputFileError) as ei:
         read_displacement_csv(p)
     msg = str(ei.value)
@@ -165,14 +160,14 @@ def test_csv_errors_name_file_and_line(tmp_path, text, line, words):
 
 
 def test_csv_too_few_samples(tmp_path):
-    p = write(tmp_path, "time,disp\n0.0,1.0\n")
+    p = write(tmp_path, "time,disp\n0.0,1.0\n", "sig.csv")
     with pytest.raises(InputFileError, match="at least 2 samples"):
         read_displacement_csv(p)
 
 
 def test_csv_header_only_on_the_first_line(tmp_path):
     """A second non-numeric line is an error, not another header."""
-    p = write(tmp_path, "time,disp\nunits,m\n0.0,1.0\n0.5,2.0\n")
+    p = write(tmp_path, "time,disp\nunits,m\n0.0,1.0\n0.5,2.0\n", "sig.csv")
     with pytest.raises(InputFileError) as ei:
         read_displacement_csv(p)
     assert ei.value.line == 2

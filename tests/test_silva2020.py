@@ -1,11 +1,11 @@
 """The RTHS benchmark (Silva et al. 2020): the transfer system against the facts' check values and
 its plain-Python twin, the building cases, the partition, the sensors and converters."""
 
-from pathlib import Path
 
 import naive_silva2020 as nv
 import numpy as np
 import pytest
+from helpers import TESTS
 from scipy import signal as sps
 from scipy.linalg import expm
 
@@ -21,7 +21,6 @@ from rths.simulate import simulate_tracking
 from rths.structures import benchmark_case
 from rths.vrths import frame_recursion, simulate_vrths
 
-HERE = Path(__file__).resolve().parent
 FS = 4096.0
 NOMINAL = Silva2020Params()
 PLANT = PlantParams(model="silva2020")
@@ -165,10 +164,11 @@ def test_ideal_loop_reproduces_the_reference_to_round_off():
     ns, _ = partition(frame, spec)
     rec = frame_recursion(ns, FS, "cdm", float(ag[0]), ground_mass=frame.M)
     ctrl = UserBlockSpec.model_validate(resolve_block(
-        {"block": "bench_blocks.py:NsPredictor", "Phi": rec.Phi.tolist(), "Psi": rec.Psi.tolist(), "ga": rec.ga.tolist(),
-         "gf": rec.gf.tolist(), "y_prev0": rec.y_prev0.tolist(), "ag": ag.tolist()}, "controller", HERE))
+        {"block": "bench_blocks.py:NsPredictor", "Phi": rec.Phi.tolist(), "Psi": rec.Psi.tolist(),
+         "ga": rec.ga.tolist(), "gf": rec.gf.tolist(), "y_prev0": rec.y_prev0.tolist(), "ag": ag.tolist()},
+        "controller", TESTS))
     plant = PlantParams(block=resolve_block({"block": "bench_blocks.py:IdealSpringPlant", "k_e": 1.19e6}, "plant",
-                                            HERE))
+                                            TESTS))
     res = simulate_vrths(frame, ag, FS, ctrl, plant, 1, "cdm", 1.0, partition=spec)
     assert res.status == "ok"
     scale = np.abs(res.ref_floors).max()
@@ -288,7 +288,8 @@ def test_benchmark_compositions_in_lanes_equal_their_single_loops(rng):
     ag = _ag(2.0)
     nominal = {"numerator": [2.7e6], "denominator": [1.0, 275.0, 6.8e4, 2.7e6]}
     controllers = [NoneController(type="none"), ImController(type="im", nominal=nominal, spacing=4),
-                   PeController(type="pe", delay_ms=24.66), KfAdcController(type="kf_adc", theta0=[2.0, -1.5, 0.8, -0.3]),
+                   PeController(type="pe", delay_ms=24.66),
+                   KfAdcController(type="kf_adc", theta0=[2.0, -1.5, 0.8, -0.3]),
                    AemAcController(type="aem_ac", nominal=nominal, spacing=4), AtsController(type="ats")]
     for ctrl in controllers:
         prepared = []

@@ -115,12 +115,12 @@ def test_shear_frame_errors_name_the_argument():
     for args, kwargs, loc, text in cases:
         with pytest.raises(ConfigError) as ei:
             shear_frame(*args, **kwargs)
-        assert any(l == loc and text in m for l, m in ei.value.issues), (loc, ei.value.issues)
+        assert any(where == loc and text in m for where, m in ei.value.issues), (loc, ei.value.issues)
         assert f"{loc}: " in str(ei.value)
     # every problem at once
     with pytest.raises(ConfigError) as ei:
         shear_frame([-1.0, 2.0], [1.0, 2.0, 0.0], damping_modes=(1, 5))
-    assert {l for l, _ in ei.value.issues} == {"masses[0]", "stiffnesses[2]", "stiffnesses", "damping_modes[1]"}
+    assert {where for where, _ in ei.value.issues} == {"masses[0]", "stiffnesses[2]", "stiffnesses", "damping_modes[1]"}
 
 
 # ----------------------------------------------------------------------------------------------
@@ -156,7 +156,7 @@ def test_explicit_frame_errors():
     for (M, C, K), loc, text in cases:
         with pytest.raises(ConfigError) as ei:
             explicit_frame(M, C, K)
-        assert any(l == loc and text in m for l, m in ei.value.issues), (loc, text, ei.value.issues)
+        assert any(where == loc and text in m for where, m in ei.value.issues), (loc, text, ei.value.issues)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -211,7 +211,7 @@ def test_structure_spec_errors_name_the_field(raw, loc, text):
     with pytest.raises(ValidationError) as ei:
         StructureSpec.model_validate(raw)
     errs = _locs(ei)
-    assert any(l == loc and text in m for l, m in errs), errs
+    assert any(where == loc and text in m for where, m in errs), errs
 
 
 def test_structure_spec_is_frozen():

@@ -5,14 +5,11 @@ import textwrap
 
 import pandas as pd
 import pytest
-from typer.testing import CliRunner
+from helpers import invoke
 
 from rths.bundled import example_path
-from rths.cli import app
 from rths.study import load_studies
 from rths.study.sweep import SweepError, expand_values, sweep_groups, sweep_points
-
-cli = CliRunner()
 
 PIPELINE = """\
 defaults:
@@ -56,7 +53,7 @@ def test_pipeline_of_studies_runs_in_order_and_passes_results_on(tmp_path):
     studies = load_studies(cfg, out_dir=out)
     assert [s.name for s in studies] == ["ident", "gains", "use"]
     assert [s.deferred for s in studies] == [False, True, True]
-    res = cli.invoke(app, ["run", str(cfg), "--out", str(out), "-q"])
+    res = invoke("run", cfg, "--out", out, "-q")
     assert res.exit_code == 0, res.output
     sel = json.loads((out / "gains" / "selection.json").read_text())
     g = pd.read_parquet(out / "gains" / "indicators.parquet")
@@ -78,16 +75,16 @@ def test_pipeline_of_studies_runs_in_order_and_passes_results_on(tmp_path):
 def test_unknown_earlier_study_is_an_error(tmp_path):
     cfg = tmp_path / "p.yaml"
     cfg.write_text(PIPELINE.replace('"study:gains"', '"study:later"'))
-    res = cli.invoke(app, ["validate", str(cfg)])
+    res = invoke("validate", cfg)
     assert res.exit_code == 2 and "no earlier study named 'later'" in res.output
 
 
 def test_multi_study_errors_name_the_study_lines(tmp_path):
     cfg = tmp_path / "p.yaml"
     cfg.write_text(PIPELINE.replace("frequency_hz: 1.0", "frequency_hz: -1.0"))
-    res = cli.invoke(app, ["validate", str(cfg)])
+    res = invoke("validate", cfg)
     assert res.exit_code == 2
-    line = PIPELINE.splitlines().index([l for l in PIPELINE.splitlines() if "frequency_hz: 1.0" in l][0]) + 1
+    line = PIPELINE.splitlines().index([ln for ln in PIPELINE.splitlines() if "frequency_hz: 1.0" in ln][0]) + 1
     assert f"{cfg}:{line}: signals.sine.frequency_hz" in res.output
 
 
@@ -105,7 +102,7 @@ def test_grouped_summary_is_mean_and_std_over_signals(tmp_path):
         sweep:
           controllers.aem_ac.q: [2, 4]
         """))
-    assert cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "out"), "-q"]).exit_code == 0
+    assert invoke("run", cfg, "--out", tmp_path / "out", "-q").exit_code == 0
     df = pd.read_parquet(tmp_path / "out" / "grouped" / "indicators.parquet")
     sm = pd.read_parquet(tmp_path / "out" / "grouped" / "summary.parquet")
     assert len(sm) == 3  # im, aem_ac q=2, aem_ac q=4
@@ -134,7 +131,7 @@ def test_sweep_forms():
 
 
 def test_paper_prescribed_config_runs(tmp_path):
-    res = cli.invoke(app, ["run", "example:paper/prescribed", "--out", str(tmp_path), "-q"])
+    res = invoke("run", "example:paper/prescribed", "--out", tmp_path, "-q")
     assert res.exit_code == 0, res.output
     df = pd.read_parquet(tmp_path / "prescribed" / "indicators.parquet")
     assert len(df) == 9 and (df.status == "ok").all()
@@ -144,6 +141,6 @@ def test_paper_prescribed_config_runs(tmp_path):
 
 
 def test_paper_experiments_config_validates():
-    res = cli.invoke(app, ["validate", str(example_path("paper/experiments"))])
+    res = invoke("validate", example_path("paper/experiments"))
     assert res.exit_code == 0, res.output
     assert "75 runs" in res.output and "20 runs" in res.output and "10 runs" in res.output

@@ -3,15 +3,11 @@
 errors (rths.study.select)."""
 
 import re
-import textwrap
 
 import pandas as pd
-from typer.testing import CliRunner
+from helpers import invoke, write
 
-from rths.cli import app
 from rths.study import load_studies
-
-cli = CliRunner()
 
 # ident (identify) <- use reads it; plain reads nothing
 MULTI = """\
@@ -42,16 +38,6 @@ studies:
 """
 
 
-def write(tmp_path, text=MULTI, name="multi.yaml"):
-    p = tmp_path / name
-    p.write_text(textwrap.dedent(text))
-    return p
-
-
-def invoke(*args):
-    return cli.invoke(app, [str(a) for a in args])
-
-
 def counts(output):
     """{study: runs} from `rths validate`'s lines."""
     out = {}
@@ -65,7 +51,7 @@ def counts(output):
 
 
 def test_study_selects_and_runs_what_it_reads_from_first(tmp_path):
-    cfg = write(tmp_path)
+    cfg = write(tmp_path, MULTI)
     res = invoke("validate", cfg, "--study", "plain")
     assert res.exit_code == 0, res.output
     assert counts(res.output) == {"plain": 4} and "too" not in res.output
@@ -86,7 +72,7 @@ def test_study_selects_and_runs_what_it_reads_from_first(tmp_path):
 
 
 def test_unknown_study_lists_the_file_s_studies_and_runs_nothing(tmp_path):
-    cfg = write(tmp_path)
+    cfg = write(tmp_path, MULTI)
     for command in ("run", "validate"):
         res = invoke(command, cfg, "--study", "usr", *(["--out", tmp_path / "out"] if command == "run" else []))
         assert res.exit_code == 2, res.output
@@ -97,7 +83,7 @@ def test_unknown_study_lists_the_file_s_studies_and_runs_nothing(tmp_path):
 
 
 def test_set_with_a_study_prefix_touches_that_study_only(tmp_path):
-    cfg = write(tmp_path)
+    cfg = write(tmp_path, MULTI)
     res = invoke("validate", cfg, "--set", "plain.sweep.controllers.proposed.kp=[1, 2, 3]")
     assert res.exit_code == 0, res.output
     assert counts(res.output) == {"ident": "identify", "plain": 5, "use": 4}
@@ -141,7 +127,7 @@ def test_a_study_named_like_a_config_key_is_an_error_with_the_explicit_spellings
 
 
 def test_only_keeps_the_named_entries_and_the_run_count_drops(tmp_path):
-    cfg = write(tmp_path)
+    cfg = write(tmp_path, MULTI)
     res = invoke("validate", cfg, "--only", "plain.controllers=none,im")
     assert res.exit_code == 0, res.output
     # the sweep over the cut controller goes with it, and says so
@@ -161,7 +147,7 @@ def test_only_keeps_the_named_entries_and_the_run_count_drops(tmp_path):
 
 
 def test_only_an_unknown_entry_names_the_key_and_lists_the_entries(tmp_path):
-    cfg = write(tmp_path)
+    cfg = write(tmp_path, MULTI)
     res = invoke("validate", cfg, "--only", "use.controllers=imm")
     assert res.exit_code == 2
     assert ("--only 'use.controllers=imm': study use: controllers has no entry 'imm' (has: none, im); "
@@ -171,7 +157,7 @@ def test_only_an_unknown_entry_names_the_key_and_lists_the_entries(tmp_path):
 
 
 def test_an_override_that_breaks_a_study_is_a_located_error(tmp_path):
-    cfg = write(tmp_path)
+    cfg = write(tmp_path, MULTI)
     out = tmp_path / "out"
     # the file's sine replaced by the command line's: its problem is the command line's, not line 20's
     res = invoke("run", cfg, "--out", out, "--set",

@@ -12,15 +12,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from typer.testing import CliRunner
+from helpers import ROOT, invoke, rths_process, write
 
-from rths.cli import app
 from rths.robust.settings import ObjectiveSpec, ParamRange
 from rths.robust.tune import objective_of
 from rths.study import load_studies, load_study
-
-cli = CliRunner()
-ROOT = Path(__file__).resolve().parents[1]
 
 TUNE = """\
 study: tiny_tune
@@ -46,14 +42,8 @@ tune:
 """
 
 
-def write(tmp_path, text=TUNE, name="tune.yaml"):
-    p = tmp_path / name
-    p.write_text(text)
-    return p
-
-
 def tune(cfg, out, *extra):
-    res = cli.invoke(app, ["tune", str(cfg), "--out", str(out), *extra])
+    res = invoke("tune", cfg, "--out", out, *extra)
     assert res.exit_code == 0, res.output
     return res
 
@@ -115,7 +105,7 @@ def test_unit_cube_mapping():
 
 
 def test_tune_writes_trials_best_and_a_selection_a_later_study_reads(tmp_path):
-    cfg = write(tmp_path)
+    cfg = write(tmp_path, TUNE)
     res = tune(cfg, tmp_path / "out")
     assert "baseline (configured)" in res.output and "best" in res.output
     t = trials(tmp_path / "out")
@@ -149,9 +139,9 @@ controllers:
     # best.json alone is enough too
     (tmp_path / "out" / "tiny_tune" / "selection.json").unlink()
     assert load_study(later).config.controllers["proposed"].kp == best["params"]["kp"]
-    res = cli.invoke(app, ["plot", str(tmp_path / "out" / "tiny_tune")])
+    res = invoke("plot", tmp_path / "out" / "tiny_tune")
     assert res.exit_code == 0 and "tune_tiny_tune.png" in res.output
-    res = cli.invoke(app, ["report", str(tmp_path / "out" / "tiny_tune")])
+    res = invoke("report", tmp_path / "out" / "tiny_tune")
     assert res.exit_code == 0 and "Best trial" in (tmp_path / "out" / "tiny_tune" / "report.html").read_text()
 
 
@@ -163,7 +153,7 @@ def test_a_multi_study_file_tunes_then_uses_the_best_values(tmp_path):
     cfg = write(tmp_path, text, "multi.yaml")
     first = load_studies(cfg, out_dir=tmp_path / "out")[1]
     assert first.deferred and first.config.controllers["proposed"].kp == 2.0  # the configured value stands in
-    res = cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "out"), "-q"])
+    res = invoke("run", cfg, "--out", tmp_path / "out", "-q")
     assert res.exit_code == 0, res.output
     best = json.loads((tmp_path / "out" / "tiny_tune" / "best.json").read_text())
     used = pd.read_parquet(tmp_path / "out" / "use" / "indicators.parquet")
@@ -203,7 +193,7 @@ def test_choices_and_more_trials_continue_the_same_sequence(tmp_path):
 
 
 def test_a_changed_objective_recomputes_the_trials_but_reuses_the_runs(tmp_path):
-    cfg = write(tmp_path)
+    cfg = write(tmp_path, TUNE)
     tune(cfg, tmp_path / "out", "-q")
     res = tune(cfg, tmp_path / "out", "--set", "tune.objective.indicator=j3_peak_pct")
     assert "0 read back, 9 computed" in res.output
@@ -211,13 +201,14 @@ def test_a_changed_objective_recomputes_the_trials_but_reuses_the_runs(tmp_path)
     assert (t["n_runs"] == 3).all()
 
 
+@pytest.mark.slow
 def test_a_killed_tune_resumes_to_the_uninterrupted_result(tmp_path):
     text = TUNE.replace("trials: 8", "trials: 30").replace("samples: 3", "samples: 4") \
         .replace("duration_s: 1.0", "duration_s: 2.0")
     cfg = write(tmp_path, text)
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     cmd = [sys.executable, "-m", "rths", "tune", str(cfg), "-q", "--out"]
-    whole = subprocess.run(cmd + [str(tmp_path / "whole")], env=env, capture_output=True, text=True, timeout=600)
+    whole = rths_process("tune", cfg, "-q", "--out", tmp_path / "whole", env=env)
     assert whole.returncode == 0, whole.stdout + whole.stderr
     killed_dir = tmp_path / "killed"
     proc = subprocess.Popen(cmd + [str(killed_dir)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -231,15 +222,14 @@ def test_a_killed_tune_resumes_to_the_uninterrupted_result(tmp_path):
     assert proc.wait() == -signal.SIGKILL
     done = len(list(folder.glob("0*.json")))
     assert 3 <= done < 30 and not (killed_dir / "tiny_tune" / "best.json").exists()
-    resumed = subprocess.run(cmd[:-2] + ["--out", str(killed_dir)], env=env, capture_output=True, text=True,
-                             timeout=600)
+    resumed = rths_process("tune", cfg, "--out", killed_dir, env=env)
     assert resumed.returncode == 0, resumed.stdout + resumed.stderr
     same_trials(trials(killed_dir), trials(tmp_path / "whole"))
     a = json.loads((killed_dir / "tiny_tune" / "best.json").read_text())
     b = json.loads((tmp_path / "whole" / "tiny_tune" / "best.json").read_text())
     assert a == b
     # and once more: everything is read back, nothing computed
-    again = cli.invoke(app, ["tune", str(cfg), "--out", str(killed_dir)])
+    again = invoke("tune", cfg, "--out", killed_dir)
     assert "31 read back, 0 computed" in again.output
 
 
@@ -259,7 +249,7 @@ BAD = [
 def test_bad_tune_settings_exit_2_with_file_and_line(tmp_path, old, new, where, message):
     assert old in TUNE
     cfg = write(tmp_path, TUNE.replace(old, new))
-    res = cli.invoke(app, ["tune", str(cfg), "--out", str(tmp_path / "o")])
+    res = invoke("tune", cfg, "--out", tmp_path / "o")
     assert res.exit_code == 2, res.output
     line = next(i for i, text in enumerate(TUNE.replace(old, new).splitlines(), 1) if new.strip() in text)
     assert f"{cfg}:" in res.output and where in res.output and message.lower() in res.output.lower()
@@ -269,18 +259,18 @@ def test_bad_tune_settings_exit_2_with_file_and_line(tmp_path, old, new, where, 
 
 def test_tune_needs_a_tune_study_and_a_tuned_axis_cannot_be_swept(tmp_path):
     plain = write(tmp_path, TUNE.replace("kind: tune\n", "").split("tune:\n")[0], "plain.yaml")
-    res = cli.invoke(app, ["tune", str(plain)])
+    res = invoke("tune", plain)
     assert res.exit_code == 2 and "expected a study with kind: tune" in res.output
     swept = write(tmp_path, TUNE + "sweep: {controllers.proposed.kp: [1, 2]}\n", "swept.yaml")
-    res = cli.invoke(app, ["validate", str(swept)])
+    res = invoke("validate", swept)
     assert res.exit_code == 2 and "also a sweep or perturbation axis" in res.output
 
 
 def test_the_bundled_tune_example_on_a_tiny_set(tmp_path):
     # CI's version of example:tune/proposed_gains: 2 plants, 2 s of each record, 3 trials
-    res = cli.invoke(app, ["tune", "example:tune/proposed_gains", "--out", str(tmp_path), "-q",
-                           "--set", "perturb.samples=2", "--set", "vrths.duration_s=2",
-                           "--set", "tune.optimiser.trials=3", "--set", "tune.objective.bootstrap=50"])
+    res = invoke("tune", "example:tune/proposed_gains", "--out", tmp_path, "-q",
+                 "--set", "perturb.samples=2", "--set", "vrths.duration_s=2",
+                 "--set", "tune.optimiser.trials=3", "--set", "tune.objective.bootstrap=50")
     assert res.exit_code == 0, res.output
     t = trials(tmp_path, "proposed_gains")
     assert len(t) == 4 and (t["n_runs"] == 6).all() and t.iloc[0][["kp", "ki", "R"]].tolist() == [2.0, 1.0, 1e-4]

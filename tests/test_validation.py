@@ -4,14 +4,11 @@ line and the field, with exit 2 from `rths validate`, before any run starts."""
 import textwrap
 
 import pytest
-from typer.testing import CliRunner
+from helpers import invoke, write
 
-from rths.cli import app
 from rths.errors import ConfigError
 from rths.study import load_study
 from rths.study.expand import MAX_RUNS, noise_seed
-
-cli = CliRunner()
 
 OK = """\
 study: v
@@ -23,14 +20,8 @@ controllers:
 """
 
 
-def write(tmp_path, text, name="v.yaml"):
-    p = tmp_path / name
-    p.write_text(textwrap.dedent(text))
-    return p
-
-
 def validate(path, *extra):
-    return cli.invoke(app, ["validate", str(path), *map(str, extra)])
+    return invoke("validate", path, *extra)
 
 
 def issues_of(path, *overrides):
@@ -141,8 +132,8 @@ def test_every_malformed_set_is_named(tmp_path, item, message):
     (b"study: v\x00\n", "NUL"),
     (b"study: v\ndescription: a\x1bb\n", "control character U+001B"),
     (("a: " + "[" * 200 + "]" * 200).encode(), "nesting deeper"),
-    ("\n".join([f"l{i}: &l{i} [" + ", ".join([f"*l{i - 1}"] * 10) + "]" if i else "l0: &l0 [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]"
-                for i in range(7)]).encode(), "aliases expand"),
+    ("\n".join([f"l{i}: &l{i} [" + ", ".join([f"*l{i - 1}"] * 10) + "]" if i else
+                "l0: &l0 [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]" for i in range(7)]).encode(), "aliases expand"),
     (b"study: !!python/object/apply:os.system [echo]\n", "unsupported tag"),
     (b"study: !custom v\n", "unsupported tag"),
     (b"study: v\n1: x\n", "expected a text key"),
@@ -165,7 +156,7 @@ def test_validate_counts_what_the_table_will_hold(tmp_path):
     cfg = write(tmp_path, OK + "sweep:\n  controllers.proposed.kp: [1, 2, 3]\n")
     res = validate(cfg)
     assert res.exit_code == 0 and " 4 runs " in res.output  # im once, proposed at three gains
-    res = cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "out"), "-q"])
+    res = invoke("run", cfg, "--out", tmp_path / "out", "-q")
     import pandas as pd
 
     assert len(pd.read_parquet(tmp_path / "out" / "v" / "indicators.parquet")) == 4
@@ -199,14 +190,14 @@ def test_noise_seeds_derive_from_the_study_seed_and_the_sample(tmp_path):
     assert per_sample == [noise_seed(11, s) for s in seeds]
     other = load_study(write(tmp_path, NOISY.replace("seed: 11", "seed: 12"), "o.yaml")).runs
     assert {r["params"]["plant"]["sensor_noise"]["seed"] for r in other}.isdisjoint(per_sample)
-    fixed = load_study(write(tmp_path, NOISY.replace("displacement_rms_m: 1.0e-5", "displacement_rms_m: 1.0e-5, seed: 5"),
-                             "f.yaml")).runs
+    seeded = NOISY.replace("displacement_rms_m: 1.0e-5", "displacement_rms_m: 1.0e-5, seed: 5")
+    fixed = load_study(write(tmp_path, seeded, "f.yaml")).runs
     assert {r["params"]["plant"]["sensor_noise"]["seed"] for r in fixed} == {5}
 
 
 def test_noisy_runs_of_two_samples_see_different_noise(tmp_path):
-    res = cli.invoke(app, ["run", str(write(tmp_path, NOISY.replace("rel_std: 0.01", "rel_std: 0.0"))),
-                           "--out", str(tmp_path / "out"), "-q"])
+    cfg = write(tmp_path, NOISY.replace("rel_std: 0.01", "rel_std: 0.0"))
+    res = invoke("run", cfg, "--out", tmp_path / "out", "-q")
     assert res.exit_code == 0, res.output
     import pandas as pd
 

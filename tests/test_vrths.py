@@ -6,10 +6,9 @@ import naive
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import invoke
 from scipy import signal as sps
-from typer.testing import CliRunner
 
-from rths.cli import app
 from rths.controllers import AemAcController, ImController, NoneController, ProposedController
 from rths.ground_motions import BuiltinRecordSpec, FileRecordSpec, builtin_data, resample, synthetic_record
 from rths.indicators import IndicatorSettings, global_indicator_names, global_indicators, tracking_indicators
@@ -21,7 +20,6 @@ from rths.vrths import prepare_ground_motion, simulate_reference, simulate_vrths
 
 FS = 1024.0
 NO_DAMPER_IDEAL = PlantParams(model="ideal", damper={"enabled": False})
-cli = CliRunner()
 
 
 def synthetic_ag(seconds=6.0, pga=0.4, seed=3):
@@ -106,7 +104,7 @@ def test_global_indicators_by_hand():
     assert out["j4_nrms_floor1_pct"] == pytest.approx(100 * np.sqrt(0.02 / 2.25))
     assert out["j7_peak_floor1_pct"] == pytest.approx(10.0)
     assert out["j5_nrms_floor2_pct"] == 0 and out["j9_peak_floor3_pct"] == 0
-    assert list(out) == [n for n in global_indicator_names(3)]
+    assert list(out) == list(global_indicator_names(3))
     assert global_indicator_names(4)[-2:] == ["j10_nrms_floor4_pct", "j11_peak_floor4_pct"]
 
 
@@ -148,7 +146,7 @@ def test_divergence_is_a_row_with_its_time(tmp_path):
           none: {}
         save_histories: true
         """))
-    res = cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "out")])
+    res = invoke("run", cfg, "--out", tmp_path / "out")
     assert res.exit_code == 1, res.output  # the diverged run
     df = pd.read_parquet(tmp_path / "out" / "big" / "indicators.parquet").set_index("pga_g")
     assert df.loc[0.3, "status"] == "ok" and df.loc[6.0, "status"] == "diverged"
@@ -160,7 +158,7 @@ def test_divergence_is_a_row_with_its_time(tmp_path):
 
 
 def test_paper_vrths_config_expands_to_45_runs():
-    res = cli.invoke(app, ["validate", "example:paper/vrths"])
+    res = invoke("validate", "example:paper/vrths")
     assert res.exit_code == 0, res.output
     assert "45 runs" in res.output
     assert "3.039" in res.output and "12.303" in res.output  # natural frequencies [Hz]
@@ -170,7 +168,7 @@ def test_missing_record_file_names_path_and_record(tmp_path):
     cfg = tmp_path / "v.yaml"
     cfg.write_text("study: s\nvrths:\n  records:\n    kobe: {type: file, path: nope/kobe.csv}\n"
                    "controllers:\n  im: {}\n")
-    res = cli.invoke(app, ["validate", str(cfg)])
+    res = invoke("validate", cfg)
     assert res.exit_code == 2
     assert f"{cfg}:4: vrths.records.kobe.path" in res.output and "nope/kobe.csv" in res.output
     assert "'kobe'" in res.output
@@ -183,16 +181,17 @@ def test_overlong_synthetic_record_is_a_config_error_at_once(tmp_path):
     cfg.write_text("study: s\nvrths:\n  records:\n    syn: {type: synthetic, seed: 1, duration_s: 1.0e9}\n"
                    "controllers:\n  im: {}\n")
     t0 = time.perf_counter()
-    res = cli.invoke(app, ["validate", str(cfg)])
+    res = invoke("validate", cfg)
     assert res.exit_code == 2 and time.perf_counter() - t0 < 5
-    assert f"{cfg}:4: vrths.records.syn: duration_s / dt = 1e+09 / 0.005 is 2e+11 samples; expected at most" in res.output
+    assert f"{cfg}:4: vrths.records.syn: duration_s / dt = 1e+09 / 0.005 is 2e+11 samples; expected at most" \
+        in res.output
 
 
 def test_four_story_frame_gets_its_own_columns(tmp_path):
     cfg = tmp_path / "v.yaml"
     cfg.write_text("study: four\nvrths:\n  structure: {preset: paper_4story}\n  records:\n"
                    "    syn: {type: synthetic, seed: 5, duration_s: 3.0}\ncontrollers:\n  proposed: {}\n")
-    res = cli.invoke(app, ["run", str(cfg), "--out", str(tmp_path / "out"), "-q"])
+    res = invoke("run", cfg, "--out", tmp_path / "out", "-q")
     assert res.exit_code == 0, res.output
     df = pd.read_parquet(tmp_path / "out" / "four" / "indicators.parquet")
     assert {"j10_nrms_floor4_pct", "j11_peak_floor4_pct", "j9_peak_floor3_pct"} <= set(df.columns)

@@ -8,4 +8,4 @@ The protocol is :mod:`rths.blocks.protocol`; the loop that composes blocks,
 :mod:`rths.blocks.compose`; rths's own blocks, :mod:`rths.blocks.builtin`.
 """
 
-from .protocol import BlockParams, Context, ControllerBlock, PlantBlock, SensorBlock, SubstructureBlock  # noqa: F401
+from .protocol import BlockParams, Context, ControllerBlock, PlantBlock, SensorBlock, SubstructureBlock  # noqa: F401 - re-exported

@@ -29,26 +29,29 @@ import hashlib
 import importlib.util
 import sys
 from pathlib import Path
+from types import ModuleType
+from typing import Any
 
+from ..status import LoopStatus
 from .inline import inline_function
 from .protocol import FUNCTIONS, state_fields
-from .status import (
-    CAP_FORCE,
-    CAP_STROKE,
-    CAP_VALUE,
-    CAP_VELOCITY,
-    STATUS_FORCE_CAPACITY,
-    STATUS_STROKE_CAPACITY,
-    STATUS_VELOCITY_CAPACITY,
-)
+from .status import CAP_FORCE, CAP_STROKE, CAP_VALUE, CAP_VELOCITY
 
 ROLES = ("plant", "controller", "substructure")
 # the culprit codes the loop returns with a status: which block's output ended the run
 CULPRIT_PLANT, CULPRIT_CONTROLLER, CULPRIT_SUBSTRUCTURE, CULPRIT_LOOP = 0, 1, 2, 3
 CULPRIT_SENSOR0 = 10  # sensor i is 10 + i
 
-_LOADED = {}  # source digest -> compiled loop
-_BY_BLOCKS = {}  # (Composition.key(), variant) -> compiled loop (a block class's source is read once per process)
+
+def _code(code) -> str:
+    """A status in the generated source: a :class:`LoopStatus` as its plain int (the source names
+    no enum), a variable's name (``ns_status``) as it is."""
+    return code if isinstance(code, str) else str(int(code))
+
+
+_LOADED: dict[str, ModuleType] = {}  # source digest -> compiled loop
+# (Composition.key(), variant) -> compiled loop (a block class's source is read once per process)
+_BY_BLOCKS: dict[tuple[tuple[Any, ...], Any], ModuleType] = {}
 
 
 def _module_ref(block):
@@ -135,7 +138,7 @@ def _imports(comp):
     import typing
 
     imports, aliases, digests, records = [], {}, [], {}
-    for prefix, block in comp.roles():
+    for _, block in comp.roles():
         mod, path = _module_ref(block)
         if mod.__name__ not in aliases:
             alias = f"_m{len(aliases)}"
@@ -210,44 +213,44 @@ def _tick(comp, aliases, stop, lane=None, d_name="d"):
         tick += [f"{at('xt')} = x_true"]
     for i, b in processing:
         add(f"s{i}_", b, "measure", ["k", "x_meas", "f_meas"], ("x_meas", "f_meas"))
-    tick += ["if not (np.isfinite(x_true) and np.isfinite(f_true)):", *stop(1, CULPRIT_PLANT)]
+    tick += ["if not (np.isfinite(x_true) and np.isfinite(f_true)):", *stop(LoopStatus.NONFINITE, CULPRIT_PLANT)]
     if comp.sensors:
-        tick += ["if not (np.isfinite(x_meas) and np.isfinite(f_meas)):", *stop(1, CULPRIT_SENSOR0)]
-    tick += [f"if abs(x_true) > {lim('stroke_limit')}:", *stop(2, CULPRIT_PLANT)]
+        tick += ["if not (np.isfinite(x_meas) and np.isfinite(f_meas)):", *stop(LoopStatus.NONFINITE, CULPRIT_SENSOR0)]
+    tick += [f"if abs(x_true) > {lim('stroke_limit')}:", *stop(LoopStatus.STROKE_LIMIT, CULPRIT_PLANT)]
     # the actuator's capacity (limits that are off are inf; a limit reached is a result, not a divergence)
     if "actuator" in comp.plant.functions():
         add("p_", comp.plant, "actuator", [], ("act_force", "act_velocity"))
         tick += [f"if abs(act_force) >= {cap(CAP_FORCE)}:", f"    {cap(CAP_VALUE)} = act_force",
-                 *stop(STATUS_FORCE_CAPACITY, CULPRIT_PLANT)]
+                 *stop(LoopStatus.FORCE_CAPACITY, CULPRIT_PLANT)]
     tick += [f"if abs(x_true) >= {cap(CAP_STROKE)}:", f"    {cap(CAP_VALUE)} = x_true",
-             *stop(STATUS_STROKE_CAPACITY, CULPRIT_PLANT)]
+             *stop(LoopStatus.STROKE_CAPACITY, CULPRIT_PLANT)]
     if "actuator" in comp.plant.functions():
         tick += [f"if abs(act_velocity) >= {cap(CAP_VELOCITY)}:", f"    {cap(CAP_VALUE)} = act_velocity",
-                 *stop(STATUS_VELOCITY_CAPACITY, CULPRIT_PLANT)]
+                 *stop(LoopStatus.VELOCITY_CAPACITY, CULPRIT_PLANT)]
     # 4-5: the desired displacement (and the sensors' A/D of it, where a sensor has one)
     converters = [(i, b) for i, b in enumerate(comp.sensors) if "desired" in b.functions()]
     if comp.substructure is not None:
         add("n_", comp.substructure, "desired", ["k"], ("d_k", "ns_status"))
-        tick += ["if ns_status != 0:", *stop("ns_status", CULPRIT_SUBSTRUCTURE)]
+        tick += [f"if ns_status != {_code(LoopStatus.OK)}:", *stop("ns_status", CULPRIT_SUBSTRUCTURE)]
         if not converters:
             tick += [f"{at('d')} = d_k"]
     elif converters:
         tick += [f"d_k = {at('d')}"]
     for i, b in converters:
         add(f"s{i}_", b, "desired", ["k", "d_k"], "d_k")
-        tick += ["if not np.isfinite(d_k):", *stop(1, CULPRIT_SENSOR0 + i)]
+        tick += ["if not np.isfinite(d_k):", *stop(LoopStatus.NONFINITE, CULPRIT_SENSOR0 + i)]
     if converters:
         tick += [f"{at('d')} = d_k"]
-    tick += [f"if abs({at('d')} - x_rec) > {lim('error_limit')}:", *stop(4, CULPRIT_LOOP)]
+    tick += [f"if abs({at('d')} - x_rec) > {lim('error_limit')}:", *stop(LoopStatus.ERROR_LIMIT, CULPRIT_LOOP)]
     # 6-7: the command
     before, tick = tick, []
     add("c_", comp.controller, "step", ["k", d_name, "x_meas", "f_meas"], "dc")
     controller, tick = tick, []
-    tick += ["if not np.isfinite(dc):", *stop(1, CULPRIT_CONTROLLER)]
+    tick += ["if not np.isfinite(dc):", *stop(LoopStatus.NONFINITE, CULPRIT_CONTROLLER)]
     for i, b in enumerate(comp.sensors):
         if "command" in b.functions():
             add(f"s{i}_", b, "command", ["k", "dc"], "dc")
-            tick += ["if not np.isfinite(dc):", *stop(1, CULPRIT_SENSOR0 + i)]
+            tick += ["if not np.isfinite(dc):", *stop(LoopStatus.NONFINITE, CULPRIT_SENSOR0 + i)]
     tick += [f"{at('dc_out')} = dc"]
     return before, controller, tick
 
@@ -285,7 +288,7 @@ def _unpack(comp):
 
 def _single_loop(comp, aliases):
     def stop(code, who):
-        return [f"    status = {code}", f"    culprit = {who}", "    k_stop = k", "    break"]
+        return [f"    status = {_code(code)}", f"    culprit = {who}", "    k_stop = k", "    break"]
 
     states = ", ".join(f"{prefix}state" for prefix, _ in comp.roles())
     tick = [line for part in _tick(comp, aliases, stop) for line in part]
@@ -293,7 +296,7 @@ def _single_loop(comp, aliases):
     tick += _body("p_", comp.plant, "step", ["k", "dc"], None, aliases[comp.plant.__module__])
     if comp.substructure is not None:
         tick += _body("n_", comp.substructure, "step", ["k", "f_meas"], None, aliases[comp.substructure.__module__])
-    body = [*_unpack(comp), "status = 0", "k_stop = N", "culprit = -1", "for k in range(N):"]
+    body = [*_unpack(comp), f"status = {_code(LoopStatus.OK)}", "k_stop = N", "culprit = -1", "for k in range(N):"]
     body += ["    " + line for line in tick]
     body += ["return status, k_stop, culprit"]
     return ["@njit(cache=True)",
@@ -357,8 +360,8 @@ def _lane_loop(comp, aliases, records, variant=None):
     import typing
 
     def stop(code, who):
-        return [f"    status[m] = {code}", f"    culprit[m] = {who}", "    k_stop[m] = k", "    alive[m] = False",
-                "    n_alive -= 1", "    continue"]
+        return [f"    status[m] = {_code(code)}", f"    culprit[m] = {who}", "    k_stop[m] = k",
+                "    alive[m] = False", "    n_alive -= 1", "    continue"]
 
     def records_of(prefix, block):
         hints = typing.get_type_hints(block.State)
@@ -388,8 +391,9 @@ def _lane_loop(comp, aliases, records, variant=None):
         # its own d there), and again for the lanes alive where the sensors' A/D or the
         # substructure wrote d_k
         writes_d = writes_desired(comp)
-        pass_a = per_lane(prologue + before + ["d_t[k, m] = d[m, k]"] * writes_d + ["dm_t[m] = x_meas", "f_t[m] = f_meas",
-                                               "f_lane[m] = f_meas"], every=["d_t[k, m] = d[m, k]"])
+        pass_a = per_lane(prologue + before + ["d_t[k, m] = d[m, k]"] * writes_d
+                          + ["dm_t[m] = x_meas", "f_t[m] = f_meas", "f_lane[m] = f_meas"],
+                          every=["d_t[k, m] = d[m, k]"])
         if variant is None:
             pass_a += ["    " + line for line in inline_function(
                 comp.controller.step_lanes, "c_", {"k": "k", "d": "d_t", "dm": "dm_t", "f": "f_t", "alive": "alive",
@@ -413,14 +417,16 @@ def _lane_loop(comp, aliases, records, variant=None):
         step = _body("n_", comp.substructure, "step", ["k", "n_f_m"], None, aliases[comp.substructure.__module__], "m")
         pass_c = per_lane(records_of("n_", comp.substructure) + ["n_f_m = f_lane[m]"] + step)
     body = [*_unpack(comp), *[f"{a} = {a[:-len('_flat')]}.reshape({a[:-len('_flat')]}.size)" for a in flat],
-            "n_alive = 0", "for m in range(M):", "    alive[m] = status[m] == 0", "    if alive[m]:",
+            "n_alive = 0", "for m in range(M):", f"    alive[m] = status[m] == {_code(LoopStatus.OK)}",
+            "    if alive[m]:",
             "        n_alive += 1", *([f"_kc.start({', '.join(calls['start'])})"] if variant else []),
             "for k in range(N):", "    if n_alive == 0:", "        break", *pass_a, *pass_b, *pass_c,
             *([f"_kc.finish({', '.join(calls['finish'])})"] if variant else [])]
     # no reference counting in the ensemble loop (it allocates nothing): a lane's view of a
     # stacked array, or an array handed to a helper, costs nothing then
     return ["@njit(cache=True, _nrt=False)",
-            "def loop_lanes(N, M, d, dm, force, dc_out, xt, stroke_limit, error_limit, capacity, status, k_stop, culprit,",
+            ("def loop_lanes(N, M, d, dm, force, dc_out, xt, stroke_limit, error_limit, capacity, status, k_stop, "
+             "culprit,"),
             "               alive,",
             "               dc_lane,",
             f"               f_lane, d_t, dm_t, f_t, {states}):",
@@ -457,6 +463,8 @@ def _composed_module(comp: Composition, variant=None):
     name = f"rths_loop_{digest}"
     path = write_generated(name, src)
     spec = importlib.util.spec_from_file_location(name, path)
+    if spec is None or spec.loader is None:  # (a .py file that write_generated wrote: never)
+        raise ImportError(f"{path}: not an importable Python file")
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
     spec.loader.exec_module(module)

@@ -9,14 +9,15 @@ import sys
 import threading
 from dataclasses import dataclass, fields, replace
 from time import perf_counter
+from typing import Any
 
 import numpy as np
 
+from ..status import LoopStatus
 from .compose import Composition, composed_loop, measures
 from .kernels import LANE_BLOCK
 from .protocol import Context, is_placeholder, needs_zeros
 from .run import BlockRunError, LoopResult, _roles, _run_loaded, _setup, capacity_array
-from .status import STATUS_OK
 
 
 def lane_key(comp: Composition, signatures, N: int):
@@ -29,7 +30,7 @@ ARENA_POOL_BYTES = 256 * 2**20
 """The ensembles' memory kept for reuse in a process (a chunk of 64 runs of 20 s at 1024 Hz
 holds 128 MB of histories)."""
 
-_POOL = []  # arenas (1-D float64): reused once nothing refers to them any more
+_POOL: list[np.ndarray] = []  # arenas (1-D float64): reused once nothing refers to them any more
 _POOL_LOCK = threading.Lock()
 _FREE_REFS = 3  # in _free_arena: the pool's list, the loop variable and getrefcount's argument
 _fresh_memory = np.empty  # the tests give NaN here: a block that reads a Context.history before writing it shows
@@ -172,7 +173,7 @@ histories separate memory streams, and the loop slower (measured: 8 lanes 1.4x o
 64 lanes 0.5x). A controller with ``step_lanes`` takes at most LANE_BLOCK."""
 
 
-NO_LANES = {}
+NO_LANES: dict[tuple[Any, ...], str] = {}
 """Composition key -> why its ensemble loop does not compile (this process): its runs go one at
 a time, and the compilation is not tried again for every chunk (it takes seconds)."""
 
@@ -363,7 +364,8 @@ def _ready_chunk(prepared, group, out):
         _lanes_failed(comp, exc, building=True)
         _run_alone(prepared, group, out)
         return None
-    status, k_stop, culprit = np.zeros(M, np.int64), np.full(M, N, np.int64), np.full(M, -1, np.int64)
+    status = np.full(M, int(LoopStatus.OK), np.int64)
+    k_stop, culprit = np.full(M, N, np.int64), np.full(M, -1, np.int64)
     strokes = np.array([prepared[i].stroke_limit for i, _, _ in group], dtype=np.float64)
     errors = np.array([prepared[i].error_limit for i, _, _ in group], dtype=np.float64)
     capacity = np.stack([capacity_array(getattr(prepared[i], "capacity", None)) for i, _, _ in group])
@@ -373,7 +375,7 @@ def _ready_chunk(prepared, group, out):
     for m, (i, roles, states) in enumerate(group):
         views = [_unstack(block, st, m, orig) for block, st, orig in zip(blocks, stacked, states)]
         out[i] = LoopResult(prepared[i].d if shared is not None else d[m], dc[m], dm[m], force[m], views,
-                            STATUS_OK, N, -1, 0.0, [(role, block) for role, block, _ in roles], M, capacity[m],
+                            LoopStatus.OK, N, -1, 0.0, [(role, block) for role, block, _ in roles], M, capacity[m],
                             xt[m] if measuring else None)
     return _Chunk(group, comp, loop, args, status, k_stop, culprit)
 

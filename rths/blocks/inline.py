@@ -198,8 +198,8 @@ def inline_function(fn, prefix: str, inputs: dict, outputs, module_alias: str, f
             if isinstance(node, kind) and node is not func:
                 raise BlockSourceError(where(node), f"{func.name}: {why}")
     body = list(func.body)
-    if body and isinstance(body[0], ast.Expr) and isinstance(getattr(body[0], "value", None), ast.Constant) \
-            and isinstance(body[0].value.value, str):
+    doc = body[0] if body else None
+    if isinstance(doc, ast.Expr) and isinstance(doc.value, ast.Constant) and isinstance(doc.value.value, str):
         body = body[1:]  # the docstring
     final = body[-1] if body else None
     returns = [n for n in ast.walk(func) if isinstance(n, ast.Return)]

@@ -28,7 +28,7 @@ A block is a class with
                                                                   what plant.capacity checks)
   ``substructure``          ``desired(s, k)``                     (d_k, status): the desired
                                                                   displacement, 0 or a
-                                                                  STATUS_* code
+                                                                  rths.status.LoopStatus
                             ``step(s, k, f)``                     nothing: advances with the
                                                                   measured force f_k
   ``sensor``                ``measure(s, k, x, f)``               (x, f) as the controller
@@ -65,8 +65,9 @@ function must follow), which numba compiles once and caches.
 
 import functools
 import inspect
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import Any, ClassVar, TypeVar, cast
 
 import numpy as np
 from pydantic import BaseModel
@@ -77,7 +78,8 @@ KINDS = ("controller", "plant", "substructure", "sensor")
 
 # per kind: function name -> (its inputs after the state, its outputs; None: nothing, a
 # tuple: several), and whether a block of the kind must define it
-FUNCTIONS = {
+FunctionSpec = tuple[tuple[str, ...], str | tuple[str, ...] | None, bool]
+FUNCTIONS: dict[str, dict[str, FunctionSpec]] = {
     "controller": {"step": (("k", "d", "dm", "f"), "dc", True)},
     "plant": {"output": ((), ("x", "f"), True), "step": (("k", "dc"), None, True),
               "actuator": ((), ("force", "velocity"), False)},
@@ -101,10 +103,10 @@ class Context:
     n_ticks: int  # N
     substeps: int = 2  # the study's plant sub-steps per tick
     seed: int | None = None  # the run's random seed (sensor noise), when it has one
-    extra: dict = field(default_factory=dict)  # kind-specific inputs (a substructure's ground motion ...)
+    extra: dict[str, Any] = field(default_factory=dict)  # kind-specific inputs (a substructure's ground motion ...)
     lanes: bool = False  # set up for an ensemble: zeros() may return placeholders (below)
 
-    def zeros(self, shape):
+    def zeros(self, shape: int | tuple[int, ...]) -> np.ndarray:
         """A float64 array of zeros for a history the step fills, which the set-up itself does not
         write: ``np.zeros(shape)``, or, when the run is set up for an ensemble, a read-only
         placeholder of that shape that the ensemble allocates once for all its lanes (an
@@ -113,7 +115,7 @@ class Context:
             return zeros_placeholder(shape)
         return np.zeros(shape)
 
-    def history(self, shape):
+    def history(self, shape: int | tuple[int, ...]) -> np.ndarray:
         """A float64 array for a history that the step writes at index k on tick k before it
         reads index k, and of which it never reads an index it has not written (the commands,
         the feedforward, an estimate's history): ``np.zeros(shape)`` for one run; in an
@@ -133,19 +135,19 @@ _UNSET.flags.writeable = False
 
 
 @functools.lru_cache(maxsize=256)
-def _placeholder(zeros: bool, shape: tuple) -> np.ndarray:
+def _placeholder(zeros: bool, shape: tuple[int, ...]) -> np.ndarray:
     # one per shape: read-only, so the runs of an ensemble can share it (np.broadcast_to
     # costs microseconds, and a chunk's set-ups ask for thousands)
     return np.broadcast_to(_ZERO if zeros else _UNSET, shape)
 
 
-def zeros_placeholder(shape) -> np.ndarray:
+def zeros_placeholder(shape: int | tuple[int, ...]) -> np.ndarray:
     """A read-only array of zeros of ``shape`` that takes no memory (every stride 0), a view of
     one private zero: :func:`is_placeholder` tells it from any array a block makes itself."""
     return _placeholder(True, shape if isinstance(shape, tuple) else (shape,))
 
 
-def _placeholder_base(value):
+def _placeholder_base(value: object) -> np.ndarray | None:
     if not isinstance(value, np.ndarray) or value.flags.writeable:
         return None
     base = value
@@ -154,12 +156,12 @@ def _placeholder_base(value):
     return base if base is _ZERO or base is _UNSET else None
 
 
-def is_placeholder(value) -> bool:
+def is_placeholder(value: object) -> bool:
     """Whether ``value`` is a placeholder of :meth:`Context.zeros` or :meth:`Context.history`."""
     return _placeholder_base(value) is not None
 
 
-def needs_zeros(value) -> bool:
+def needs_zeros(value: object) -> bool:
     """Whether the memory for a placeholder must be zeros (:meth:`Context.zeros`) rather than
     anything (:meth:`Context.history`)."""
     return _placeholder_base(value) is _ZERO
@@ -170,16 +172,16 @@ class Block:
 
     kind: ClassVar[str] = ""
     name: ClassVar[str] = ""
-    Params: ClassVar[type] = BlockParams
-    State: ClassVar[type] = None
-    histories: ClassVar[dict] = {}
+    Params: ClassVar[type[BaseModel]] = BlockParams
+    State: ClassVar[type[tuple[Any, ...]] | None] = None  # a typing.NamedTuple; every block defines it
+    histories: ClassVar[dict[str, str]] = {}
 
     @staticmethod
-    def setup(params, ctx: Context):  # pragma: no cover - every block defines it
+    def setup(params: Any, ctx: Context, /) -> Any:  # pragma: no cover - every block defines it
         raise NotImplementedError
 
     @classmethod
-    def functions(cls):
+    def functions(cls) -> dict[str, Callable[..., Any]]:
         """{function name: the Python function} of this block's kind that it defines."""
         out = {}
         for fname, (_, _, required) in FUNCTIONS[cls.kind].items():
@@ -218,7 +220,7 @@ class SensorBlock(Block):
     role: ClassVar[str | None] = None
 
 
-def block_location(block) -> str:
+def block_location(block: type[Block]) -> str:
     """``file:line`` of a block's class (its name where the source cannot be found)."""
     try:
         return f"{inspect.getsourcefile(block)}:{inspect.getsourcelines(block)[1]}"
@@ -226,12 +228,12 @@ def block_location(block) -> str:
         return block.__qualname__
 
 
-def sensor_role(block) -> str | None:
+def sensor_role(block: type[Block]) -> str | None:
     """``block``'s role (:data:`SENSOR_ROLES`) if it defines ``measure``, else None; a sensor that
     measures and declares no role is an error that says what to add."""
     if "measure" not in block.functions():
         return None
-    role = getattr(block, "role", None)
+    role: str | None = getattr(block, "role", None)
     if role not in SENSOR_ROLES:
         raise TypeError(f"sensor block {block.name or block.__name__!r} ({block_location(block)}): its measure() "
                         f"changes the measured displacement or force; declare what it is with the class attribute "
@@ -241,7 +243,7 @@ def sensor_role(block) -> str | None:
     return role
 
 
-def state_fields(block) -> tuple:
+def state_fields(block: type[Block]) -> tuple[str, ...]:
     fields = getattr(block.State, "_fields", None)
     if fields is None:
         raise TypeError(f"block {block.__name__}: State must be a typing.NamedTuple")
@@ -251,7 +253,10 @@ def state_fields(block) -> tuple:
 _F64, _I64 = np.dtype(np.float64), np.dtype(np.int64)  # check_state's fast test: numpy's own instances
 
 
-def check_state(block, state):
+_State = TypeVar("_State")
+
+
+def check_state(block: type[Block], state: _State) -> _State:
     """The state a set-up returned: the block's NamedTuple of float64/int64 arrays, numbers and
     NamedTuples of numbers."""
     state_signature(block, state)
@@ -261,14 +266,14 @@ def check_state(block, state):
 _INT_SIG, _FLOAT_SIG = ("n", "i"), ("n", "f")
 
 
-def state_signature(block, state) -> tuple:
+def state_signature(block: type[Block], state: Any) -> tuple[tuple[Any, ...], ...]:
     """:func:`check_state`'s test, and what runs must share for an ensemble to stack their states
     into one lane call: each field's dtype and shape, record type and length, or number kind (one
     pass: an ensemble asks for every run of every chunk)."""
-    if not isinstance(state, block.State):
+    if not isinstance(state, cast("type[Any]", block.State)):  # a block that runs has its State
         raise TypeError(f"block {block.name or block.__name__}: setup returned {type(state).__name__}, "
                         f"expected its State")
-    sig = []
+    sig: list[tuple[Any, ...]] = []
     for name, value in zip(state._fields, state):
         kind = type(value)
         if kind is float:

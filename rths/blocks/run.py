@@ -6,6 +6,7 @@ from time import perf_counter
 
 import numpy as np
 
+from ..status import REASONS, LoopStatus
 from .compose import (
     CULPRIT_CONTROLLER,
     CULPRIT_PLANT,
@@ -16,31 +17,8 @@ from .compose import (
     measures,
 )
 from .protocol import state_signature
-from .status import (
-    CAP_VALUE,
-    STATUS_BOUND,
-    STATUS_ERROR,
-    STATUS_FORCE_CAPACITY,
-    STATUS_NONFINITE,
-    STATUS_OK,
-    STATUS_STROKE,
-    STATUS_STROKE_CAPACITY,
-    STATUS_VELOCITY_CAPACITY,
-)
+from .status import CAP_VALUE, CAPACITY_SLOTS
 
-STATUS_WORDS = {STATUS_OK: "ok", STATUS_NONFINITE: "diverged", STATUS_STROKE: "diverged",
-                STATUS_BOUND: "diverged", STATUS_ERROR: "diverged",
-                STATUS_FORCE_CAPACITY: "force_capacity", STATUS_STROKE_CAPACITY: "stroke_capacity",
-                STATUS_VELOCITY_CAPACITY: "velocity_capacity"}
-STATUS_REASONS = {STATUS_OK: "", STATUS_NONFINITE: "non-finite command, plant or structure state",
-                  STATUS_STROKE: "piston beyond the stroke limit",
-                  STATUS_BOUND: "a floor displacement beyond the structure's bound",
-                  STATUS_ERROR: "tracking error beyond plant.error_limit",
-                  STATUS_FORCE_CAPACITY: "the actuator's force reached plant.capacity.force_n",
-                  STATUS_STROKE_CAPACITY: "the piston reached plant.capacity.stroke_m",
-                  STATUS_VELOCITY_CAPACITY: "the piston's velocity reached plant.capacity.velocity_m_s"}
-CAPACITY_SLOTS = {STATUS_FORCE_CAPACITY: 0, STATUS_STROKE_CAPACITY: 1, STATUS_VELOCITY_CAPACITY: 2}
-"""The capacity array's slot (CAP_FORCE ...) of the limit a capacity status reached."""
 NO_CAPACITY = (np.inf, np.inf, np.inf)
 
 
@@ -64,7 +42,7 @@ class LoopResult:
     dm: np.ndarray
     force: np.ndarray
     states: list  # every block's state after the run (its histories hold N rows)
-    status: int
+    status: int  # a LoopStatus code
     k_stop: int
     culprit: int
     kernel_s: float
@@ -81,7 +59,7 @@ class LoopResult:
     @property
     def capacity_limit(self) -> float:
         """The capacity limit the run reached (NaN unless its status is a capacity status)."""
-        slot = CAPACITY_SLOTS.get(self.status)
+        slot = CAPACITY_SLOTS.get(self.status)  # type: ignore[call-overload]  # an int finds its IntEnum key
         return float("nan") if slot is None else float(self.capacity[slot])
 
     @property
@@ -91,13 +69,13 @@ class LoopResult:
 
     @property
     def ok(self):
-        return self.status == STATUS_OK
+        return self.status == LoopStatus.OK
 
     def reason(self):
         """What ended the run, naming the block whose output did."""
-        if self.status == STATUS_OK:
+        if self.status == LoopStatus.OK:
             return ""
-        base = STATUS_REASONS.get(self.status, f"status {self.status}")
+        base = REASONS.get(self.status, f"status {self.status}")
         who = self.culprit_label()
         return base if who is None else f"{base} ({who})"
 

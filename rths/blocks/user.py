@@ -47,7 +47,7 @@ def _entry_point(name):
     return None
 
 
-def find_block(ref: str, base_dir: Path):
+def find_block(ref: object, base_dir: Path):
     """(block class, file path) of a reference; raises BlockRefError saying what was expected."""
     if not isinstance(ref, str) or not ref.strip():
         raise BlockRefError(f"expected FILE.py:CLASS or an entry-point name, found {ref!r}")
@@ -75,9 +75,12 @@ def find_block(ref: str, base_dir: Path):
                             f"name of an installed entry point of group {ENTRY_POINT_GROUP!r}")
     try:
         cls = ep.load()
-    except Exception as exc:  # noqa: BLE001
+    except Exception as exc:  # noqa: BLE001 - a lab's entry point: any error is reported as such
         raise BlockRefError(f"entry point {ref!r} ({ep.value}) failed to load: {type(exc).__name__}: {exc}") from None
-    return cls, Path(inspect.getsourcefile(cls)).resolve()
+    source = inspect.getsourcefile(cls)
+    if source is None:
+        raise BlockRefError(f"entry point {ref!r} ({ep.value}): no Python source file for {cls!r}")
+    return cls, Path(source).resolve()
 
 
 def check_block(cls, kind: str):

@@ -102,7 +102,7 @@ def print_report(report: CheckReport, console=None, limit=MAX_OFFENDERS):
         console.print(table)
         if len(bad) > limit:
             console.print(f"... and {len(bad) - limit} more failed runs", markup=False)
-        counts = {}
+        counts: dict[str, int] = {}
         for r in bad:
             counts[r.kind] = counts.get(r.kind, 0) + 1
         console.print("failed: " + ", ".join(f"{n} {_PROBLEM[k]}" for k, n in
@@ -137,7 +137,7 @@ def register(app: typer.Typer):
         """Compare results with a stored baseline: exit 0 when every run passes, 1 on a regression, 2 on bad input.
 
         Runs are matched on their parameters (run_id, then the identifying columns: such a pair is 'parameters changed'); every indicator is compared within its tolerance (J1: one controller sample). The last line is `N passed, M failed`.
-        """
+        """  # noqa: E501 - one line: typer's rich help keeps a paragraph's line breaks
         from ..bundled import is_example, resolve_baseline
         from ..errors import ConfigError
 

@@ -15,7 +15,7 @@ def load(config: Path, overrides, out=None, only=None, studies=None, cuts=None, 
     from ..bundled import resolve_config
     from ..study import load_studies
 
-    notes = []
+    notes: list[str] = []
     try:
         loaded = load_studies(resolve_config(config), overrides or [], out, only, studies=studies or None,
                               cuts=cuts or (), notes=notes, verb=verb)  # example:NAME too

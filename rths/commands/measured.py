@@ -7,12 +7,14 @@ Bad input (a config, a flag, a file) is reported as ``FILE:LINE: ...`` with exit
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, NoReturn
 
 import typer
 
 from ..errors import ConfigError, RthsError
+from ..status import RunStatus
 from .output import DataOutput, check_format, console
 
 FilesArg = Annotated[list[Path], typer.Argument(help="measured files (CSV / text, .mat, .parquet)", show_default=False)]
@@ -45,14 +47,14 @@ def _data_flags(column, units, force_units, time_units, sample_rate, resample, p
         value = int(name) if name.isdigit() else name
         flags.append(((*prefix, "columns", role), value, f"--column {role}"))
     for key, value, flag in (("units", units, "--units"), ("force_units", force_units, "--force-units"),
-                             ("time_units", time_units, "--time-units"), ("sample_rate_hz", sample_rate, "--sample-rate"),
-                             ("resample_hz", resample, "--resample")):
+                             ("time_units", time_units, "--time-units"),
+                             ("sample_rate_hz", sample_rate, "--sample-rate"), ("resample_hz", resample, "--resample")):
         if value is not None:
             flags.append(((*prefix, key), value, flag))
     return flags
 
 
-def _fail(issues):
+def _fail(issues: Iterable[tuple[str | None, str]]) -> NoReturn:
     for loc, msg in issues:
         typer.echo(f"{loc}: {msg}" if loc else msg, err=True)
     raise typer.Exit(code=2)
@@ -135,10 +137,12 @@ def register(app: typer.Typer) -> None:
         if quiet:
             return
         rows = [[r["signal"], r["indicators.profile"], _fmt(r["j1_delay_ms"], 2), _fmt(r["j2_nrms_pct"]),
-                 _fmt(r["j3_peak_pct"]), _fmt(r["ate_max_mm"], 4), _fmt(r["ate_mean_mm"], 4), *[_fmt(r[c]) for c in floors]]
+                 _fmt(r["j3_peak_pct"]), _fmt(r["ate_max_mm"], 4), _fmt(r["ate_mean_mm"], 4),
+                 *[_fmt(r[c]) for c in floors]]
                 for _, r in df.iterrows()]
         _table("indicators of the measured tests", ["signal", "profile", "J1 [ms]", "J2 [%]", "J3 [%]", "ATE max [mm]",
-                                                    "ATE mean [mm]", *[c.split("_")[0].upper() + " [%]" for c in floors]],
+                                                    "ATE mean [mm]",
+                                                    *[c.split("_")[0].upper() + " [%]" for c in floors]],
                rows)
         typer.echo(done)
 
@@ -185,7 +189,7 @@ def register(app: typer.Typer) -> None:
                      _fmt(r["delay_model_ms"], 2), _fmt(r["delay_difference_ms"], 2), _fmt(r["frf_error_pct"], 2),
                      _fmt(r["peak_error_mm"], 4)] for r in rows])
             for r in rows:
-                if r["status"] != "ok":
+                if r["status"] != RunStatus.OK:
                     typer.echo(f"{r['file']}: {r['message']}", err=True)
             typer.echo(f"-> {Path(out) / cfg.study}")
 
@@ -218,7 +222,8 @@ def _register_damper(app: typer.Typer) -> None:
     def fit_damper_cmd(files: Annotated[list[Path] | None, typer.Argument(
                            help="displacement-force tests (or the config's tests:)", show_default=False)] = None,
                        current: Annotated[list[float] | None, typer.Option(
-                           "--current", help="the damper current of the files [A]: once for all, or once per file")] = None,
+                           "--current",
+                           help="the damper current of the files [A]: once for all, or once per file")] = None,
                        config: ConfigOpt = None, out: OutOpt = Path("results"), name: NameOpt = None,
                        mode: Annotated[str | None, typer.Option(
                            "--mode", help="per_level (default) or current_dependent", show_default=False)] = None,

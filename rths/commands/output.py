@@ -18,6 +18,10 @@ import json
 import math
 import sys
 from contextlib import contextmanager
+from typing import TYPE_CHECKING, TextIO
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 FORMATS = ("table", "csv", "json")
 """``--format`` choices: rich table (default), CSV, JSON."""
@@ -94,8 +98,8 @@ class DataOutput:
 
     def __init__(self, fmt: str = "table"):
         self.fmt = fmt
-        self.frames = []
-        self._saved = None
+        self.frames: list[pd.DataFrame] = []
+        self._saved: TextIO | None = None
 
     @property
     def wanted(self) -> bool:

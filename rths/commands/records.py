@@ -48,7 +48,8 @@ def register(app: typer.Typer) -> None:
 
         table = Table(title="built-in records (a config names one as record: {builtin: NAME})")
         for col in ("NAME", "dt [s]", "points", "duration [s]", "PGA [m/s^2]", "PGA [g]", "source"):
-            table.add_column(escape(col), no_wrap=col != "source", justify="right" if "[" in col or col == "points" else "left")
+            table.add_column(escape(col), no_wrap=col != "source",
+                             justify="right" if "[" in col or col == "points" else "left")
         for r in rows:
             table.add_row(r["name"], f"{r['dt_s']:g}", str(r["points"]), f"{r['duration_s']:.2f}",
                           f"{r['pga_m_s2']:.4f}", f"{r['pga_g']:.4f}", r["source"])

@@ -43,6 +43,7 @@ from ..figures.common import (
     study_kind,
 )
 from ..results.layout import BEST_FILE, PAIRED_FILE, SELECTION_FILE, SENSITIVITY_FILE, TRIALS_FILE
+from ..status import RunStatus
 
 DIGITS = 4  # significant digits shown in tables
 
@@ -113,7 +114,7 @@ def html_table(columns: list[tuple[str, str]], rows: list[dict], row_class=None)
 
 
 def _header(col: str) -> str:
-    if col.endswith("_mean") or col.endswith("_std"):
+    if col.endswith(("_mean", "_std")):
         base, stat = col.rsplit("_", 1)
         label = indicator_label(base)
         if label != base:
@@ -184,7 +185,7 @@ def _tracking_section(folder: Path, figures: list[tuple[Path, str]]) -> tuple[st
     parts = []
     if cfg.get("description"):
         parts.append(f"<p>{escape(str(cfg['description']))}</p>")
-    n_ok = int((df["status"] == "ok").sum()) if "status" in df.columns else 0
+    n_ok = int((df["status"] == RunStatus.OK).sum()) if "status" in df.columns else 0
     parts.append(f'<p class="meta">folder <code>{escape(str(folder))}</code>; {len(df)} runs, {n_ok} ok</p>')
 
     sampled = [*((cfg.get("perturb") or {}).get("params") or {}), *((cfg.get("sensitivity") or {}).get("params") or {})]
@@ -216,7 +217,8 @@ def _tracking_section(folder: Path, figures: list[tuple[Path, str]]) -> tuple[st
     drop = {"study", "traceback"}
     cols = [c for c in _informative(df, always=("run_id", "signal", "controller", "status")) if c not in drop]
     parts.append(f"<h3>Indicators: one row per run ({escape(INDICATORS_FILE)})</h3>")
-    parts.append(_capped(df, cols, INDICATORS_FILE, row_class=lambda r: None if r.get("status") == "ok" else "notok"))
+    parts.append(_capped(df, cols, INDICATORS_FILE,
+                         row_class=lambda r: None if r.get("status") == RunStatus.OK else "notok"))
     axes = axis_columns(df, cfg)
     if axes:
         parts.append('<p class="meta">sweep axes: ' + ", ".join(f"<code>{escape(a)}</code>" for a in axes) + "</p>")
@@ -377,14 +379,14 @@ def write_report(results_dir, out_file=None, max_runs: int = DEFAULT_MAX_RUNS) -
     for sid, (name, body) in zip(ids, sections):
         doc.append(f'<section id="{escape(sid)}">\n<h2>{escape(name)}</h2>\n{body}\n</section>')
     doc += ["</body>", "</html>", ""]
-    tmp = out.with_name(f".{out.name}.tmp")
+    partial = out.with_name(f".{out.name}.tmp")
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
-        tmp.write_bytes("\n".join(doc).encode("utf-8"))  # then rename: never half a page
-        os.replace(tmp, out)
+        partial.write_bytes("\n".join(doc).encode("utf-8"))  # then rename: never half a page
+        os.replace(partial, out)
     except OSError as exc:
-        if tmp.exists():
-            tmp.unlink()
+        if partial.exists():
+            partial.unlink()
         raise ResultsError(out, f"cannot write the report ({exc.strerror or exc})") from None
     return out
 

@@ -60,15 +60,17 @@ def tune_one(study, out: Path, jobs: int = 1, quiet: bool = False, fresh: bool =
             outcome = run_tune(study, out, jobs, progress, fresh)
     b = outcome.best
     if not quiet:
+        failure = tune.objective.failure
         console.print(f"{study.name}: {tune.objective.describe()} of {tune.controller} "
-                      f"(failure counts as {tune.objective.failure if tune.objective.failure == 'inf' else tune.objective.failure.penalty}), "
+                      f"(failure counts as {failure if failure == 'inf' else failure.penalty}), "
                       f"{int(tune.objective.level * 100)} % bootstrap interval over the plant samples",
                       markup=False, highlight=False)
         for label, rec in (("baseline (configured)", b.get("baseline")), ("best", b.get("best"))):
             if rec:
                 console.print(f"  {label:22s} {_ci(rec)}  failed {rec['n_failed']}/{rec['n_runs']}  "
                               + ", ".join(f"{k} = {_fmt(v, 6)}" for k, v in rec["params"].items())
-                              + ("" if rec["trial"] < 0 else f"  (trial {rec['trial']})"), markup=False, highlight=False)
+                              + ("" if rec["trial"] < 0 else f"  (trial {rec['trial']})"),
+                              markup=False, highlight=False)
     problem = _not_ok(study.name, b)
     console.print(f"{study.name}: {b['trials']} trials" + (" + baseline" if tune.baseline else "")
                   + f": {outcome.replayed} read back, {outcome.computed} computed "
@@ -98,7 +100,8 @@ def register(app: typer.Typer) -> None:
     def tune(
         config: Annotated[Path, typer.Argument(help="a config with a kind: tune study (or example:NAME)",
                                                show_default=False)],
-        out: Annotated[Path, typer.Option("--out", help="results root; the study writes DIR/<study>/")] = Path("results"),
+        out: Annotated[Path, typer.Option(
+            "--out", help="results root; the study writes DIR/<study>/")] = Path("results"),
         jobs: Annotated[int, typer.Option("--jobs", "-j", min=1, help="worker processes (spawn)")] = 1,
         set_: Annotated[list[str] | None, typer.Option("--set", help="override a config value: dotted.key=value; "
                                                                   "NAME.dotted.key=value: study NAME's only")] = None,
@@ -107,7 +110,8 @@ def register(app: typer.Typer) -> None:
         only_: Annotated[list[str] | None, typer.Option(
             "--only", help="keep only these entries of a mapping: KEY=NAME[,NAME...] (repeatable)")] = None,
         quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar or summary")] = False,
-        fresh: Annotated[bool, typer.Option("--fresh", help="recompute every trial and run, whatever is stored")] = False,
+        fresh: Annotated[bool, typer.Option(
+            "--fresh", help="recompute every trial and run, whatever is stored")] = False,
     ):
         """Tune a controller's parameters robustly: a seeded optimiser minimises a statistic of an
         indicator over the study's records x plant samples x noise seeds; resumable; writes

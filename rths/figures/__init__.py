@@ -69,7 +69,7 @@ def make_figures(results_dir, out_dir=None, max_runs: int = DEFAULT_MAX_RUNS) ->
     with several. ``max_runs`` caps the runs whose histories are plotted (per study).
     """
     studies = find_studies(results_dir)
-    written = []
+    written: list[Path] = []
     for folder in studies:
         if out_dir is None:
             dest = folder / "figures"

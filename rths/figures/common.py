@@ -5,10 +5,12 @@ from __future__ import annotations
 import json
 import re
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from ..errors import RthsError
+from ..status import RunStatus
 
 DEFAULT_MAX_RUNS = 20
 DPI = 110
@@ -204,7 +206,7 @@ def _ok_counts(df, summary, axes, cols) -> list[int]:
     if df is None:
         return [int(n) for n in summary["n_ok"]] if "n_ok" in summary.columns else []
     keys = ["controller", *[a for a in axes if a in df.columns]]
-    ok = df[df["status"] == "ok"]
+    ok = df[df["status"] == RunStatus.OK]
     counts = {}
     for group, part in ok.groupby(keys, sort=False, dropna=False):
         group = group if isinstance(group, tuple) else (group,)
@@ -282,7 +284,7 @@ def _bars_mean_std(w: _Writer, summary, axes, cols, study, stem, title, ncols=3,
     fig = _figure(min(width_per * ncols, 18), 3.2 * nrows + 1.4)
     x = np.arange(n)
     slanted = n > 2 or max(map(len, labels)) > 12
-    handles = {}
+    handles: dict[str, Any] = {}
     for i, c in enumerate(cols):
         ax = fig.add_subplot(nrows, ncols, i + 1)
         mean = summary[f"{c}_mean"].to_numpy(float)
@@ -318,7 +320,7 @@ def _bars_mean_std(w: _Writer, summary, axes, cols, study, stem, title, ncols=3,
 
 
 def _bars_per_signal(w: _Writer, df, study):
-    ok = df[df["status"] == "ok"]
+    ok = df[df["status"] == RunStatus.OK]
     cols = [c for c in ("j1_delay_ms", "j2_nrms_pct", "j3_peak_pct") if c in df.columns and ok[c].notna().any()]
     if not cols or ok.empty:
         return
@@ -335,7 +337,7 @@ def _bars_per_signal(w: _Writer, df, study):
     x = np.arange(n)
     for i, c in enumerate(cols):
         ax = fig.add_subplot(len(cols), 1, i + 1)
-        panel = [[table.loc[(s, ctrl), c] if (s, ctrl) in table.index and table.loc[(s, ctrl), "status"] == "ok"
+        panel = [[table.loc[(s, ctrl), c] if (s, ctrl) in table.index and table.loc[(s, ctrl), "status"] == RunStatus.OK
                   else np.nan for s in signals] for ctrl in controllers]
         scale = value_scale(ax, np.asarray(panel, float).ravel())  # one controller dwarfing the rest: log
         for j, (ctrl, vals) in enumerate(zip(controllers, panel)):

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..results.layout import PAIRED_FILE, SENSITIVITY_FILE, TRIALS_FILE
+from ..status import RunStatus
 from .common import _figure, _Writer, indicator_label, read_parquet, safe_name
 
 
@@ -35,7 +36,7 @@ def distribution_figure(w: _Writer, folder: Path, df, cfg: dict, study: str):
     ncols = min(n, 2)
     nrows = -(-n // ncols)
     fig = _figure(6.0 * ncols, 3.6 * nrows + 0.8)
-    failed = (df["status"] != "ok").to_numpy()
+    failed = (df["status"] != RunStatus.OK).to_numpy()
     for i, ind in enumerate(indicators):
         ax = fig.add_subplot(nrows, ncols, i + 1)
         for j, ctrl in enumerate(controllers):

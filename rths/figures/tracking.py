@@ -5,10 +5,12 @@ from __future__ import annotations
 import json
 import re
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from ..results.layout import HISTORIES_FOLDER, SELECTION_FILE
+from ..status import RunStatus
 from .common import (
     _J,
     INDICATORS_FILE,
@@ -108,7 +110,7 @@ def _plot_zoomed(fig, t, series, title, ylabel):
 
 
 def _j_text(row) -> str:
-    if row is None or row.get("status") != "ok":
+    if row is None or row.get("status") != RunStatus.OK:
         return "" if row is None else f"status {row.get('status')}: {row.get('message', '')}"
     parts = []
     for c, fmt in (("j1_delay_ms", "J1 = {:.2f} ms"), ("j2_nrms_pct", "J2 = {:.3g} %"),
@@ -131,7 +133,7 @@ def _history_runs(df, hist_dir: Path, max_runs: int, selection, axes) -> list:
     sel_ctrl = (selection or {}).get("controller") if isinstance(selection, dict) else None
 
     def score(r):  # smaller is better
-        s = 0 if r["status"] == "ok" else 2
+        s = 0 if r["status"] == RunStatus.OK else 2
         if sel_ctrl == r["controller"] and sel_axes:
             match = all(_axis_eq(r.get(a), v) for a, v in sel_axes.items() if a in axes)
             s -= 1 if match else 0
@@ -154,7 +156,7 @@ def _history_runs(df, hist_dir: Path, max_runs: int, selection, axes) -> list:
         per_record[rec] = rank[s] + 1
     signals.sort(key=lambda s: rank[s])  # stable: keeps the config order within a rank
     controllers = list(dict.fromkeys(cand["controller"]))
-    chosen = []
+    chosen: list[dict[str, Any]] = []
     for s in signals:
         block = [groups[(s, c)] for c in controllers if (s, c) in groups]
         if len(chosen) + len(block) <= max_runs:
@@ -336,8 +338,12 @@ def _tracking_study(w: _Writer, folder: Path, max_runs: int):
     _bars_mean_std(w, summary, axes, ["ate_max_mm", "ate_mean_mm"], study,
                    f"ate_bars_{safe_name(study)}", "absolute tracking error, mean and standard deviation",
                    ncols=2, df=df)
-    gcols = sorted({c[:-5] for c in summary.columns if c.endswith("_mean") and _J.match(c[:-5])
-                    and int(_J.match(c[:-5]).group(1)) >= 4}, key=lambda c: int(_J.match(c).group(1)))
+
+    def j_number(name: str) -> int:  # N of an indicator jN_..., -1 for another column
+        m = _J.match(name)
+        return int(m.group(1)) if m else -1
+
+    gcols = sorted({c[:-5] for c in summary.columns if c.endswith("_mean") and j_number(c[:-5]) >= 4}, key=j_number)
     _bars_mean_std(w, summary, axes, gcols, study, f"jglobal_bars_{safe_name(study)}",
                    "vRTHS global indicators, mean and standard deviation", df=df)
     _bars_per_signal(w, df, study)

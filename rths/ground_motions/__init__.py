@@ -18,7 +18,7 @@ times t_k = k / f_s instead of resampled.
 """
 
 # the record, its readers, synthetic records and the specs a study names one by (one module each)
-from .analytic import (  # noqa: F401
+from .analytic import (  # noqa: F401 - re-exported
     MAX_ANALYTIC_DURATION_S,
     MAX_ANALYTIC_FREQUENCY_HZ,
     MAX_ANALYTIC_SAMPLES,
@@ -26,9 +26,9 @@ from .analytic import (  # noqa: F401
     on_grid,
     sine_acceleration,
 )
-from .motion import SUPPORTED_FORMATS, G, GroundMotion, grid_count, resample, scale_by, scale_to_pga  # noqa: F401
-from .readers import read_at2_record, read_csv_record, read_mat_record, read_record  # noqa: F401
-from .specs import (  # noqa: F401
+from .motion import SUPPORTED_FORMATS, G, GroundMotion, grid_count, resample, scale_by, scale_to_pga  # noqa: F401 - re-exported
+from .readers import read_at2_record, read_csv_record, read_mat_record, read_record  # noqa: F401 - re-exported
+from .specs import (  # noqa: F401 - re-exported
     ANALYTIC_RECORD_SPECS,
     BUILTIN_MANIFEST,
     BUILTIN_PACKAGE_DIR,
@@ -48,4 +48,4 @@ from .specs import (  # noqa: F401
     builtin_record,
     load_record,
 )
-from .synthetic import MAX_SYNTHETIC_SAMPLES, kanai_tajimi_envelope, synthetic_record  # noqa: F401
+from .synthetic import MAX_SYNTHETIC_SAMPLES, kanai_tajimi_envelope, synthetic_record  # noqa: F401 - re-exported

@@ -91,12 +91,14 @@ def read_csv_record(path) -> GroundMotion:
     """
     path = Path(path)
     _require_file(path)
-    times, values = [], []
+    times: list[float] = []
+    values: list[float] = []
     seen_line = False
     with open(path, newline="", encoding="utf-8", errors="replace") as fh:
         text = fh.read()
     if "\x00" in text:
-        raise InputFileError(path, "a NUL character; expected a CSV text file", text[: text.index("\x00")].count("\n") + 1)
+        raise InputFileError(path, "a NUL character; expected a CSV text file",
+                             text[: text.index("\x00")].count("\n") + 1)
     for lineno, row in enumerate(_csv_rows(path, text), start=1):
         cells = [c.strip() for c in row]
         while cells and not cells[-1]:

@@ -7,7 +7,7 @@ import hashlib
 import json
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Literal
 
 import numpy as np
 from pydantic import BaseModel, Discriminator, Field, StrictInt, Tag, computed_field, field_validator, model_validator
@@ -95,6 +95,10 @@ class _AnalyticRecordSpec(_Frozen):
     """A ground acceleration given by a formula: evaluated at the run's own t_k = k / f_s
     (:meth:`sample`), never interpolated from another grid."""
 
+    if TYPE_CHECKING:  # fields of every subclass, declared there (in each one's own order)
+        duration_s: float
+        name: str | None
+
     def at(self, t):
         """The acceleration [m/s^2] at the times ``t`` [s] (unscaled)."""
         raise NotImplementedError
@@ -119,19 +123,16 @@ class _AnalyticRecordSpec(_Frozen):
                             f"{self.describe()}, at t_k = k / {float(fs)!r} Hz over {self.duration_s!r} s")
 
 
-_FREQUENCY = dict(le=MAX_ANALYTIC_FREQUENCY_HZ)
-_DURATION = dict(gt=0, le=MAX_ANALYTIC_DURATION_S)
-
-
 class ChirpRecordSpec(_AnalyticRecordSpec):
     """The RTHS benchmark's chirp ground acceleration (Simulink's "Chirp Signal" block):
     a(t) = A sin(2 pi (f0 t + (f1 - f0) t^2 / (2 T))), T = ``target_time_s``; the frequency
     f0 + (f1 - f0) t / T keeps changing at the same rate after T."""
 
     type: Literal["chirp"]
-    f0_hz: float = Field(ge=0, **_FREQUENCY, description="frequency at t = 0 [Hz] (0: the benchmark's main script)")
-    f1_hz: float = Field(gt=0, **_FREQUENCY, description="frequency at target_time_s [Hz]")
-    duration_s: float = Field(**_DURATION, description="record length [s]")
+    f0_hz: float = Field(ge=0, le=MAX_ANALYTIC_FREQUENCY_HZ,
+                         description="frequency at t = 0 [Hz] (0: the benchmark's main script)")
+    f1_hz: float = Field(gt=0, le=MAX_ANALYTIC_FREQUENCY_HZ, description="frequency at target_time_s [Hz]")
+    duration_s: float = Field(gt=0, le=MAX_ANALYTIC_DURATION_S, description="record length [s]")
     target_time_s: float | None = Field(None, gt=0, description="time the frequency is f1_hz [s] (default: "
                                                                    "duration_s); the sweep keeps its rate after it")
     amplitude_m_s2: float = Field(1.0, gt=0, description="amplitude A [m/s^2] (before the study's scaling)")
@@ -170,9 +171,9 @@ class SineRecordSpec(_AnalyticRecordSpec):
     """A sine ground acceleration a(t) = A sin(2 pi f t)."""
 
     type: Literal["sine"]
-    frequency_hz: float = Field(gt=0, **_FREQUENCY, description="frequency f [Hz]")
+    frequency_hz: float = Field(gt=0, le=MAX_ANALYTIC_FREQUENCY_HZ, description="frequency f [Hz]")
     amplitude_m_s2: float = Field(gt=0, description="amplitude A [m/s^2] (before the study's scaling)")
-    duration_s: float = Field(**_DURATION, description="record length [s]")
+    duration_s: float = Field(gt=0, le=MAX_ANALYTIC_DURATION_S, description="record length [s]")
     name: str | None = Field(None, description="label (default: sine-<f>Hz)")
 
     def at(self, t):
@@ -278,7 +279,8 @@ class BuiltinRecordSpec(_Frozen):
             raise ValueError(f"expected one of {', '.join(BUILTIN_RECORDS)}")
         return v
 
-    @computed_field(description="sha256 of the shipped data file (16 hex digits): part of the run's parameters")
+    @computed_field(  # type: ignore[prop-decorator]  # mypy takes no decorator over @property (pydantic's docs)
+        description="sha256 of the shipped data file (16 hex digits): part of the run's parameters")
     @property
     def sha256(self) -> str:
         return builtin_digest(self.builtin)
@@ -307,7 +309,9 @@ RECORD_FORMS = ("{type: file, path: ...}, {type: synthetic, seed: ...}, {type: c
                 "{builtin: NAME}")
 
 RecordSpec = Annotated[
-    Annotated[FileRecordSpec, Tag("file")] | Annotated[SyntheticRecordSpec, Tag("synthetic")] | Annotated[ChirpRecordSpec, Tag("chirp")] | Annotated[SineRecordSpec, Tag("sine")] | Annotated[BuiltinRecordSpec, Tag(BUILTIN_TAG)],
+    Annotated[FileRecordSpec, Tag("file")] | Annotated[SyntheticRecordSpec, Tag("synthetic")]
+    | Annotated[ChirpRecordSpec, Tag("chirp")] | Annotated[SineRecordSpec, Tag("sine")]
+    | Annotated[BuiltinRecordSpec, Tag(BUILTIN_TAG)],
     Discriminator(_record_kind, custom_error_type="record_form",
                   custom_error_message=f"expected a record: {RECORD_FORMS}"),
 ]
@@ -347,7 +351,8 @@ def load_record(spec, base_dir=Path("."), name: str | None = None, fs: float | N
     label = name or spec.name or Path(spec.path).stem
     if not path.is_file():
         if path.is_dir():
-            raise InputFileError(path, f"record {label!r}: expected a record file ({SUPPORTED_FORMATS}), found a folder")
+            raise InputFileError(path, f"record {label!r}: expected a record file ({SUPPORTED_FORMATS}), "
+                                       "found a folder")
         raise InputFileError(path, f"record {label!r}: file not found (expected one of {SUPPORTED_FORMATS})")
     gm = read_record(path, spec.variable)
     return dataclasses.replace(gm, name=label)

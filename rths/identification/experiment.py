@@ -13,7 +13,8 @@ from ..controllers import NoneController
 from ..indicators import IndicatorSettings, tracking_indicators
 from ..plant import PlantParams, plant_consts
 from ..signals import ChirpSignal, SineSignal
-from ..simulate import STATUS_REASONS, STATUS_WORDS, simulate_tracking
+from ..simulate import simulate_tracking
+from ..status import REASONS, RUN_STATUS, RunStatus
 from .fit import fit_nominal_models, simulate_model
 from .results import USABLE
 from .settings import DelayTest, ErrorModelSettings, IdentificationSettings
@@ -25,7 +26,7 @@ class IdentificationData:
     u: np.ndarray  # command sampled at t_k [m]
     y: np.ndarray  # measured displacement x(t_k) [m]
     force: np.ndarray  # damper force at t_k [N]
-    status: str = "ok"
+    status: str = RunStatus.OK.value  # a RunStatus's value
     reason: str = ""
 
     @property
@@ -59,7 +60,7 @@ def run_identification_test(sig: ChirpSignal, fs: float, plant: PlantParams = Pl
     t_fine = np.arange(2 * substeps * N + 1) / (2 * substeps * fs)
     status, k = run_open_loop(np.ascontiguousarray(sig.at(t_fine)), float(fs), int(substeps), plant_consts(plant),
                               float(plant.stroke_limit), np.zeros(6), y, force)
-    return IdentificationData(fs, u[:k], y[:k], force[:k], STATUS_WORDS[status], STATUS_REASONS[status])
+    return IdentificationData(fs, u[:k], y[:k], force[:k], RUN_STATUS[status].value, REASONS[status])
 
 
 def fir_regressors(x, q, first_lag=0, spacing=1):
@@ -100,7 +101,7 @@ def delay_by_correlation(test: DelayTest, fs, plant=PlantParams(), substeps=2):
     sig = SineSignal(type="sine", frequency_hz=test.frequency_hz, amplitude_m=test.amplitude_m,
                      duration_s=test.duration_s)
     res = simulate_tracking(sig.generate(fs), fs, NoneController(type="none"), plant, substeps)
-    if res.status != "ok":
+    if res.status != RunStatus.OK:
         return float("nan"), float("nan")
     j1 = tracking_indicators(res.d, res.dm, fs, IndicatorSettings())["j1_delay_ms"]
     h = int(round(j1 * 1e-3 * fs))
@@ -126,7 +127,7 @@ def identify(settings: IdentificationSettings, fs: float, plant: PlantParams = P
 
         return identify_measured(settings, base_dir)
     data = run_identification_test(settings.signal, fs, plant, substeps, settings.input)
-    if data.status != "ok":
+    if data.status != RunStatus.OK:
         raise RuntimeError(f"the identification test {data.status} at t = {len(data.y) / fs:.3f} s ({data.reason})")
     fits, frf = fit_nominal_models(data.u, data.y, fs, settings.orders, settings.band, settings.nperseg,
                                    settings.max_rel_std_err, settings.min_residual_gain)

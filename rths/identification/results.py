@@ -37,12 +37,13 @@ def load_identified_nominal(path, order):
         raise InputFileError(f, "identification result not found (expected the output folder of `rths identify`)")
     try:
         table = pq.read_table(f).to_pylist()
-    except Exception as exc:  # pyarrow raises several types for a damaged file
+    except Exception as exc:  # noqa: BLE001 - pyarrow raises several types for a damaged file
         raise InputFileError(f, f"not a readable Parquet file ({exc})") from None
     for row in table:
         if type(row.get("order")) is int and row["order"] == order:
             if row.get("status") not in USABLE:
-                raise InputFileError(f, f"the order-{order} model is not usable: {row.get('status')}: {row.get('message')}")
+                raise InputFileError(f, f"the order-{order} model is not usable: {row.get('status')}: "
+                                        f"{row.get('message')}")
             num, den = row.get("numerator"), row.get("denominator")
             if not (_numbers(num) and len(num) == 1 and _numbers(den) and len(den) == order + 1 and den[0] != 0
                     and num[0] != 0):

@@ -38,12 +38,16 @@ class KfAdcSettings(_Frozen):
     spacing: int = Field(1, ge=1, description="tap spacing L [ticks]: the kf_adc controller's `spacing`")
 
 
+def _every_order() -> list[Literal[1, 2, 3, 4]]:
+    return [1, 2, 3, 4]
+
+
 class IdentificationSettings(_Frozen):
     signal: ChirpSignal = ChirpSignal(type="chirp", f0_hz=0.1, f1_hz=10.0, amplitude_m=0.005, duration_s=60.0)
     input: Literal["continuous", "held"] = Field(
         "continuous", description="continuous: the chirp evaluated inside the sub-steps; held: ZOH samples"
     )
-    orders: list[Literal[1, 2, 3, 4]] = Field(default_factory=lambda: [1, 2, 3, 4], min_length=1)
+    orders: list[Literal[1, 2, 3, 4]] = Field(default_factory=_every_order, min_length=1)
     frf_band_hz: tuple[float, float] | None = Field(
         None, description="band of the frequency-response fit; default the chirp's [f0, f1]"
     )
@@ -62,7 +66,8 @@ class IdentificationSettings(_Frozen):
 
     @model_validator(mode="after")
     def _band(self):
-        if self.data is not None and self.frf_band_hz is not None and not (0 < self.frf_band_hz[0] < self.frf_band_hz[1]):
+        band = self.frf_band_hz
+        if self.data is not None and band is not None and not (0 < band[0] < band[1]):
             raise ValueError(f"frf_band_hz: expected 0 < low < high, found {list(self.frf_band_hz)}")
         lo_c, hi_c = sorted((self.signal.f0_hz, self.signal.f1_hz))
         if hi_c <= lo_c:

@@ -36,7 +36,7 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, Field, model_validator
@@ -252,7 +252,8 @@ def fit_damper(tests, cfg: DamperFitConfig):
         groups = {"all": list(range(len(tests)))}
     else:
         groups = {c: [k for k, t in enumerate(tests) if t.current == c] for c in currents}
-    params, forces = {}, [None] * len(tests)
+    params: dict[str, dict[str, Any]] = {}
+    forces: list[Any] = [None] * len(tests)  # each test's model force: every test is in one group
     for key, ks in groups.items():
         sol = model.fit(ks)
         if sol is None:

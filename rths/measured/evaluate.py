@@ -26,15 +26,20 @@ from ..errors import InputFileError
 from ..indicators import IndicatorSettings, Window
 from ..model_base import STRICT_MODEL
 from ..results.layout import HISTORIES_FOLDER
+from ..status import RunStatus
 from .files import DataSpec, MeasuredRecord, read_measured
 
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
 PROFILE_AXIS = "indicators.profile"
 
 
+def _both_profiles() -> list[Literal["seed", "silva2020"]]:
+    return ["seed", "silva2020"]
+
+
 class EvaluateIndicators(BaseModel):
     model_config = STRICT_MODEL
-    profiles: list[Literal["seed", "silva2020"]] = Field(default_factory=lambda: ["seed", "silva2020"], min_length=1)
+    profiles: list[Literal["seed", "silva2020"]] = Field(default_factory=_both_profiles, min_length=1)
     window: Window = Window()
     max_lag_ms: float = Field(50.0, gt=0, description="J1 lag search range [ms]")
 
@@ -141,7 +146,7 @@ def evaluate_files(files, cfg: EvaluateConfig, out_dir="results", source="comman
             rid = run_id_of(identity)
             t_ind = perf_counter()
             row = {"run_id": rid, "study": cfg.study, "signal": label, "controller": cfg.controller,
-                   "status": "ok", "message": "", "fail_time_s": np.nan}
+                   "status": RunStatus.OK.value, "message": "", "fail_time_s": np.nan}
             row.update(record_indicators(rec, settings))
             row["indicators_s"] = perf_counter() - t_ind
             row["kernel_s"] = np.nan  # no simulation ran

@@ -42,7 +42,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, Field, field_validator
@@ -258,8 +258,8 @@ def read_measured(path, spec: DataSpec = DataSpec(), need=("desired", "measured"
         mapped[role] = _find_column(table, role, col, None)
     dup = {k for k in mapped.values() if list(mapped.values()).count(k) > 1}
     if dup:
-        roles = [r for r, k in mapped.items() if k in dup]
-        raise InputFileError(path, f"columns: {', '.join(roles)} name the same column {table.names[next(iter(dup))]!r}",
+        same = [r for r, k in mapped.items() if k in dup]
+        raise InputFileError(path, f"columns: {', '.join(same)} name the same column {table.names[next(iter(dup))]!r}",
                              table.names_line)
     roles = dict(mapped)
     roles.update(_detect_roles(table, [r for r in (*need, "time", *optional) if r not in mapped], mapped))
@@ -268,7 +268,7 @@ def read_measured(path, spec: DataSpec = DataSpec(), need=("desired", "measured"
         listing = ", ".join(repr(n) for n in table.names[:30])
         raise InputFileError(path, f"no {' or '.join(missing)} column (the file has: {listing}); map it with "
                                    + " ".join(f"columns.{r} (--column {r}=NAME)" for r in missing), table.names_line)
-    info = {"file": str(path), "format": table.kind, "columns": {}, "units": {}}
+    info: dict[str, Any] = {"file": str(path), "format": table.kind, "columns": {}, "units": {}}
     values = {}
     for role, k in roles.items():
         name = table.names[k]
@@ -306,7 +306,7 @@ def read_measured(path, spec: DataSpec = DataSpec(), need=("desired", "measured"
 
 def _fix_missing(table: RawTable, roles, values, spec: DataSpec):
     """Unequal lengths and gaps: refuse, trim, or interpolate (see the module docstring)."""
-    info = {}
+    info: dict[str, Any] = {}
     spans = {}
     n = table.n_rows
     for role, v in values.items():
@@ -317,7 +317,7 @@ def _fix_missing(table: RawTable, roles, values, spec: DataSpec):
         spans[role] = (int(idx[0]), int(idx[-1]))
     lo = max(s[0] for s in spans.values())
     hi = min(s[1] for s in spans.values())
-    if len({s for s in spans.values()}) > 1:
+    if len(set(spans.values())) > 1:
         if spec.lengths != "trim" or hi - lo < 1:
             (r_short, s_short), (r_long, s_long) = min(spans.items(), key=lambda kv: kv[1][1] - kv[1][0]), \
                 max(spans.items(), key=lambda kv: kv[1][1] - kv[1][0])
@@ -370,7 +370,7 @@ def _fix_missing(table: RawTable, roles, values, spec: DataSpec):
 def _sample_rate(table: RawTable, roles, values, spec: DataSpec, offset: int = 0):
     """fs [Hz] from the spec, the header and the time column (they must agree); the record is
     put on the uniform grid (or refused)."""
-    info = {}
+    info: dict[str, Any] = {}
     path = table.path
     sources = []
     if spec.sample_rate_hz is not None:

@@ -76,8 +76,8 @@ def split_unit(name: str):
     if m:
         return m.group("base"), m.group("u")
     parts = name.strip().rsplit(" ", 1)
-    if len(parts) == 2 and _unit_token(parts[1]) is not None and _unit_token(parts[1])[0] in ("length", "force", "time") \
-            and parts[1] == parts[1].strip("[](){}"):
+    token = _unit_token(parts[1]) if len(parts) == 2 else None
+    if token is not None and token[0] in ("length", "force", "time") and parts[1] == parts[1].strip("[](){}"):
         return parts[0].strip(), parts[1]
     return name.strip(), None
 

@@ -78,7 +78,8 @@ def identify_measured(settings, base_dir=None):
     u, y = rec.signals["command"], rec.signals["measured"]
     force = rec.signals.get("force", np.full(len(y), np.nan))
     if np.ptp(u) == 0:
-        raise InputFileError(path, f"column {rec.info['columns']['command']!r} (command): constant; nothing to identify")
+        raise InputFileError(path, f"column {rec.info['columns']['command']!r} (command): constant; "
+                                   "nothing to identify")
     nperseg = segment_length(len(u), settings.nperseg)
     f_m, H_m, coh_m = frequency_response(u, y, fs, nperseg)
     coh_m = excited_coherence(u, f_m, coh_m, fs, nperseg)
@@ -135,7 +136,7 @@ def identify_measured(settings, base_dir=None):
         "fit_sample_rate_hz": fs,
         "nperseg": nperseg,
         "frf_band_hz": list(band),
-        "data": {**{k: v for k, v in rec.info.items()}, "sha256": rec.digest},
+        "data": {**dict(rec.info.items()), "sha256": rec.digest},
         "fits": {str(f.order): {"fit_pct": f.fit_pct, "frf_error_pct": f.frf_error_pct, "status": f.status}
                  for f in fits},
     }

@@ -44,6 +44,9 @@ class RawTable:
     meta_units: tuple | None = None  # (displacement unit, line or None)
     problems: dict = field(default_factory=dict)  # column index -> (line, message): first bad cell
     n_rows: int = 0
+    # a text table's cells, split, and its decimal mark: converted per column on demand (text_column)
+    _rows: list[list[str]] = field(default_factory=list, init=False, repr=False, compare=False)
+    _dec: str = field(default=".", init=False, repr=False, compare=False)
 
     def where(self, row: int) -> str:
         """How a message names sample ``row``: text files give the line, others the row."""
@@ -209,7 +212,7 @@ def _read_text(path: Path, delimiter, decimal) -> RawTable:
     start = i0
     j = i0 - 1
     names, names_idx, unit_row = None, None, None
-    text_rows = []
+    text_rows: list[tuple[int, list[str]]] = []
     while j >= 0:
         s = lines[j].strip()
         if not s or _is_comment(s):
@@ -229,7 +232,9 @@ def _read_text(path: Path, delimiter, decimal) -> RawTable:
             continue
         break
     if text_rows:
-        clean = lambda f: f.strip().strip('"').strip()  # noqa: E731
+        def clean(f):
+            return f.strip().strip('"').strip()
+
         if len(text_rows) == 2 and all(_unit_token(clean(f)) is not None for f in text_rows[0][1]):
             unit_row = [_unit_token(clean(f)) for f in text_rows[0][1]]
             names_idx, names = text_rows[1][0], [clean(f) for f in text_rows[1][1]]
@@ -275,10 +280,10 @@ def text_column(table: RawTable, j: int) -> np.ndarray:
             out[r] = np.nan
         elif _INF.match(tok):
             raise InputFileError(table.path, f"column {name!r}: expected a finite number, found {tok!r}",
-                                 int(table.lines[r]))
+                                 table.line_of(r))
         else:
             raise InputFileError(table.path, f"column {name!r}: expected a number, found {tok[:40]!r}",
-                                 int(table.lines[r]))
+                                 table.line_of(r))
     table.columns[j] = out
     return out
 
@@ -335,7 +340,7 @@ def _header_metadata(table: RawTable):
                 raise InputFileError(table.path, f"units: {u[1]} here, {table.meta_units[0]} on line "
                                                  f"{table.meta_units[1]}", line)
             table.meta_units = (u[1], line)
-    for fs, line, s in rates[1:]:
+    for fs, line, _ in rates[1:]:
         if abs(fs / rates[0][0] - 1) > 1e-3:
             raise InputFileError(table.path, f"sample rate: {fs:g} Hz here, {rates[0][0]:g} Hz on line {rates[0][1]}",
                                  line)
@@ -368,7 +373,8 @@ def _read_mat(path: Path) -> RawTable:
         raise InputFileError(path, msg73) from None
     except Exception as exc:  # noqa: BLE001 - loadmat raises many types for a damaged file
         raise InputFileError(path, f"not a readable MATLAB v5 file ({type(exc).__name__}: {str(exc)[:200]})") from None
-    names, cols = [], []
+    names: list[str] = []
+    cols: list[np.ndarray | None] = []
     table = RawTable(path, "mat", names, cols)
     rates = []
 
@@ -445,7 +451,8 @@ def _read_parquet(path: Path) -> RawTable:
         t = pq.read_table(path)
     except Exception as exc:  # noqa: BLE001 - any reader failure is a bad file
         raise InputFileError(path, f"not a readable Parquet file ({type(exc).__name__}: {str(exc)[:200]})") from None
-    names, cols = [], []
+    names: list[str] = []
+    cols: list[np.ndarray | None] = []
     for name in t.column_names:
         col = t.column(name)
         names.append(str(name))

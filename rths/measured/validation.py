@@ -31,6 +31,7 @@ from pydantic import BaseModel, Field
 
 from ..model_base import STRICT_MODEL
 from ..plant import PlantParams
+from ..status import RunStatus
 from .files import DataSpec, MeasuredRecord, read_measured
 
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
@@ -98,7 +99,7 @@ def validate_record(rec: MeasuredRecord, cfg: ReplayConfig, substeps: int):
     row.update(fit_pct=nan, delay_measured_ms=nan, delay_model_ms=nan, delay_difference_ms=nan,
                delay_measured_j1_ms=nan, delay_model_j1_ms=nan, frf_error_pct=nan, peak_error_mm=nan,
                rms_error_mm=nan)
-    if res.status != "ok":
+    if res.status != RunStatus.OK:
         row["message"] = f"the replay {res.status} at t = {res.fail_time_s:.4f} s ({res.reason})"
         return row, res, None
     yh = res.dm

@@ -59,9 +59,14 @@ import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from ..columns import MEASUREMENT_COLUMNS
+from ..status import RunStatus
 from .layout import INDICATORS_FILE
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 DEFAULT_RTOL = 1e-6
 """Relative tolerance of every indicator but J1."""
@@ -205,7 +210,7 @@ class CheckReport:
 class _Study:
     name: str
     folder: Path
-    df: object  # pandas DataFrame
+    df: pd.DataFrame
     meta_fs: float | None
     _params: dict = field(default_factory=dict)
 
@@ -322,7 +327,10 @@ def _param_diff(base: dict, res: dict):
     """The parameters that both sides give, with different values. A key on one side only is
     not a difference: run files of other rths versions store other sets of defaults."""
     b, r = _flatten(base), _flatten(res)
-    enc = lambda v: json.dumps(v, sort_keys=True, allow_nan=True)  # noqa: E731
+
+    def enc(v):
+        return json.dumps(v, sort_keys=True, allow_nan=True)
+
     out = []
     for k in sorted(set(b) & set(r)):
         if enc(b[k]) != enc(r[k]):
@@ -487,7 +495,7 @@ def _compare_study(name, res: _Study | None, base: _Study | None, rtol, atol, to
             notes.append(f"{name}: run {r['run_id']} has other identifying columns in the baseline ({'; '.join(diff)})")
         outcomes.append(matched(r, b))
     b_left = [b for b in b_rows if b["run_id"] not in r_ids]
-    pool = {}
+    pool: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
     for b in b_left:
         pool.setdefault(key(b), []).append(b)
     paired = set()
@@ -508,11 +516,12 @@ def _compare_study(name, res: _Study | None, base: _Study | None, rtol, atol, to
                                    _sample_rate(None, None, b["run_id"], base),
                                    details=["in the baseline, not in the results"]))
     if base is not None:
-        bad = [b for b in b_rows if status(b) != "ok"]
+        bad = [b for b in b_rows if status(b) != RunStatus.OK]
         if bad:
             notes.append(f"{name}: the baseline holds {len(bad)} run{'s' if len(bad) != 1 else ''} that "
                          f"{'are' if len(bad) != 1 else 'is'} not ok: "
-                         + ", ".join(f"{b['run_id']} ({status(b)})" for b in bad[:5]) + (" ..." if len(bad) > 5 else ""))
+                         + ", ".join(f"{b['run_id']} ({status(b)})" for b in bad[:5])
+                         + (" ..." if len(bad) > 5 else ""))
     return outcomes, indicators
 
 

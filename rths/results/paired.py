@@ -38,6 +38,7 @@ import warnings
 import numpy as np
 import pandas as pd
 
+from ..status import RunStatus
 from ..study.sweep import NOT_CONFIG_KEYS, SEED_KEY, TRIAL_KEY
 from .layout import PAIRED_FILE
 
@@ -127,14 +128,15 @@ def default_indicators(df: pd.DataFrame):
     # the floor-1 criteria: J4 and J7 (seed profile) or J5 (the benchmark's silva2020 profile)
     wanted = ["j2_nrms_pct", "j3_peak_pct", "j4_nrms_floor1_pct", "j5_peak_floor1_pct", "j7_peak_floor1_pct"]
     return [c for c in wanted if c in df.columns and not (c.startswith(("j4", "j5", "j7")) and df[c].isna().all()
-                                                         and (df["status"] == "ok").any())]
+                                                         and (df["status"] == RunStatus.OK).any())]
 
 
 def _arm_labels(df, ctrl_axes):
     """A controller and the values of its own sweep axes: ``proposed`` or ``proposed[kp=1]``."""
     labels = []
     for _, r in df.iterrows() if ctrl_axes else []:
-        parts = [f"{k.split('.', 2)[-1]}={r[k]:g}" if isinstance(r[k], (int, float)) else f"{k.split('.', 2)[-1]}={r[k]}"
+        parts = [f"{k.split('.', 2)[-1]}={r[k]:g}" if isinstance(r[k], (int, float))
+                 else f"{k.split('.', 2)[-1]}={r[k]}"
                  for k in ctrl_axes if r[k] is not None and r[k] == r[k]]
         labels.append(r["controller"] + (f"[{','.join(parts)}]" if parts else ""))
     return labels if ctrl_axes else list(df["controller"])
@@ -234,7 +236,7 @@ def _group_rows(part, head, seed_key, indicators, quantiles, n_boot, level, seed
         for arm in arms:
             sub = part[part["_arm"] == arm]
             vals = sub[ind].to_numpy(dtype=float).copy()
-            vals[(sub["status"] != "ok").to_numpy()] = np.inf  # a failure: worse than any value
+            vals[(sub["status"] != RunStatus.OK).to_numpy()] = np.inf  # a failure: worse than any value
             mat = np.full((len(units), len(cases)), np.nan)  # NaN: no run of this arm there
             mat[sub[seed_key].map(units).to_numpy(), sub["signal"].map(cases).to_numpy()] = vals
             mats[arm] = mat

@@ -21,13 +21,16 @@ import platform
 from functools import lru_cache
 from pathlib import Path
 
+from ..status import FAILED_STATUSES
+
 RUN_FORMAT = "rths-run/2"
 RUNS_FOLDER = "runs"
 
 # the package's files that cannot move a number: the command line and the rendering of results
 # (the configs shipped as examples reach a run through its parameters; bundled.py finds them,
 # json_schema.py describes them)
-_NOT_RESULT_SOURCES = ("cli", "cli.py", "__main__.py", "commands", "examples", "figures", "bundled.py", "json_schema.py")
+_NOT_RESULT_SOURCES = ("cli", "cli.py", "__main__.py", "commands", "examples", "figures", "bundled.py",
+                       "json_schema.py")
 _FINGERPRINT_LIBRARIES = ("numpy", "numba", "scipy")
 
 
@@ -116,6 +119,6 @@ def reuse_verdict(rec, run: dict, code: dict, path_exists: bool):
         return STALE_PARAMS
     if canonical_json(rec["code"]) != canonical_json(code):
         return STALE_CODE
-    if rec["result"]["status"] == "error":
+    if rec["result"]["status"] in FAILED_STATUSES:  # a run that raised runs again
         return RETRY_ERROR
     return None

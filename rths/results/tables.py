@@ -11,6 +11,7 @@ import pyarrow as pa
 
 from .. import __version__
 from ..columns import CAPACITY_COLUMNS, INDICATOR_COLUMNS, MEASUREMENT_COLUMNS
+from ..status import RunStatus
 
 
 def library_versions():
@@ -33,10 +34,16 @@ def _axis_array(values):
         return pa.array([None if v is None else json.dumps(v) for v in values])
 
 
+def _j_number(column: str) -> int:
+    """N of an indicator column ``jN_...`` (-1 for another)."""
+    m = re.match(r"^j(\d+)_", column)
+    return int(m.group(1)) if m else -1
+
+
 def results_table(study, rows: list[dict], code: dict | None = None) -> pa.Table:
     """The indicator table in expansion order, with provenance in the schema metadata."""
     extra = sorted({c for r in rows for c in r if re.match(r"^j\d+_", c) and c not in INDICATOR_COLUMNS},
-                   key=lambda c: int(re.match(r"^j(\d+)_", c).group(1)))
+                   key=_j_number)
     floats = set(INDICATOR_COLUMNS) | set(extra) | {"pga_g"}
     vrths = getattr(study.config, "vrths", None)
     case = ["record", "pga_g"] if vrths is not None else []
@@ -83,7 +90,7 @@ def summarize(df: pd.DataFrame, axes) -> pd.DataFrame:
     keys = ["controller", *[a for a in axes if a in df.columns]]
     # one pass of groupby instead of a Python loop over groups (a sweep has thousands)
     frame = df[keys + metrics].copy()
-    frame["_ok"] = (df["status"] == "ok").to_numpy()
+    frame["_ok"] = (df["status"] == RunStatus.OK).to_numpy()
     for m in metrics:
         frame[m] = frame[m].where(frame["_ok"])
     grouped = frame.groupby(keys, sort=False, dropna=False)

@@ -9,7 +9,7 @@ import numpy as np
 
 def _require_salib():
     try:
-        import SALib  # noqa: F401
+        import SALib  # noqa: F401 - only whether it is installed
     except ImportError as exc:  # an optional dependency
         raise RuntimeError("a sensitivity study needs SALib: pip install 'rths[robust]'") from exc
 

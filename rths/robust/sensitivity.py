@@ -17,7 +17,8 @@ decomposition of an infinite output does not exist.
 import numpy as np
 
 from ..results.layout import SENSITIVITY_FILE
-from .sampling import _problem, _require_salib, saltelli_group, sample_seed  # noqa: F401
+from ..status import RunStatus
+from .sampling import _problem, _require_salib, saltelli_group, sample_seed  # noqa: F401 - saltelli_group re-exported
 
 
 def sobol_indices(problem: dict, y, resamples: int = 100, level: float = 0.95, seed: int = 0) -> dict:
@@ -49,7 +50,7 @@ def sensitivity_table(df, config):
     for gkey, part in frame.groupby(by, sort=False, dropna=False):
         gkey = gkey if isinstance(gkey, tuple) else (gkey,)
         y = part[spec.indicator].to_numpy(dtype=float).copy()
-        failed = (part["status"] != "ok").to_numpy()
+        failed = (part["status"] != RunStatus.OK).to_numpy()
         y[failed] = penalty
         head = dict(zip(by, gkey))
         expected = spec.samples * (len(keys) + 2)

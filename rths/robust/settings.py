@@ -84,9 +84,11 @@ class ParamRange(BaseModel):
         u = min(max(float(u), 0.0), 1.0)
         if self.choices is not None:
             return self.choices[min(int(u * len(self.choices)), len(self.choices) - 1)]
+        low, high = self.low, self.high
+        assert low is not None and high is not None  # without choices: both (the validator)
         if self.log:
-            return float(math.exp(math.log(self.low) + u * (math.log(self.high) - math.log(self.low))))
-        return float(self.low + u * (self.high - self.low))
+            return float(math.exp(math.log(low) + u * (math.log(high) - math.log(low))))
+        return float(low + u * (high - low))
 
 
 class OptimiserSpec(BaseModel):

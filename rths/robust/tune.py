@@ -30,6 +30,7 @@ import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -37,6 +38,7 @@ from ..errors import ConfigError
 from ..results.io import atomic_write_bytes, atomic_write_parquet
 from ..results.layout import BEST_FILE, SELECTION_FILE, TRIALS_FILE, TRIALS_FOLDER
 from ..results.paired import bootstrap_ci, bootstrap_rng, resample_indices, statistic
+from ..status import RunStatus
 from .expand import configured_values, trial_study, tuned_axes
 
 TRIAL_FORMAT = "rths-trial/1"
@@ -58,7 +60,8 @@ def objective_of(rows, objective, tuned_keys=(), perturbed=(), seed: int = 0):
     without a perturbation); a failed run is ``objective.penalty`` (inf by default); the
     statistic is over every entry and the interval resamples whole samples.
     """
-    units, cols = {}, {}
+    units: dict[Any, int] = {}
+    cols: dict[tuple[Any, str], int] = {}
     cells = []
     for r in rows:
         axes = r.get("axes") or {}
@@ -67,16 +70,16 @@ def objective_of(rows, objective, tuned_keys=(), perturbed=(), seed: int = 0):
         col = (r["signal"], json.dumps(other, sort_keys=True, default=str))
         u = units.setdefault(unit, len(units))
         c = cols.setdefault(col, len(cols))
-        ok = r["status"] == "ok"
+        ok = r["status"] == RunStatus.OK
         v = r.get(objective.indicator)
         v = float(v) if ok and v is not None and np.isfinite(v) else objective.penalty
         cells.append((u, c, v))
     mat = np.full((len(units), len(cols)), np.nan)
     for u, c, v in cells:
         mat[u, c] = v
-    counts = {"n_runs": len(rows), "n_failed": sum(r["status"] != "ok" for r in rows),
-              "n_diverged": sum(r["status"] == "diverged" for r in rows),
-              "n_error": sum(r["status"] == "error" for r in rows)}
+    counts = {"n_runs": len(rows), "n_failed": sum(r["status"] != RunStatus.OK for r in rows),
+              "n_diverged": sum(r["status"] == RunStatus.DIVERGED for r in rows),
+              "n_error": sum(r["status"] == RunStatus.ERROR for r in rows)}
     if not rows:
         return np.inf, np.nan, np.nan, counts
     if np.isnan(mat).any():  # an incomplete design (should not happen): every run, one unit each

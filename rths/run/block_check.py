@@ -51,7 +51,7 @@ def check_study_blocks(study) -> list:
     from ..blocks.run import BlockRunError, _roles, _setup
     from .execute import prepare_run
 
-    problems = {}  # message -> the runs it was found in
+    problems: dict[str, list[str]] = {}  # message -> the runs it was found in
     for run in firsts.values():
         which = f"run {run['run_id']} ({run['signal']}, {run['controller']})"
         try:
@@ -66,5 +66,6 @@ def check_study_blocks(study) -> list:
             continue
         for message in check_composition(pr.comp, states, pr.d):
             problems.setdefault(message, []).append(f"{which}: {pr.comp.describe()}")
-    return [f"{message} [{study.name}: {whom[0]}" + (f" and {len(whom) - 1} other compositions" if len(whom) > 1 else "")
+    return [f"{message} [{study.name}: {whom[0]}"
+            + (f" and {len(whom) - 1} other compositions" if len(whom) > 1 else "")
             + "]" for message, whom in problems.items()]

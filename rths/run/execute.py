@@ -13,7 +13,7 @@ from time import perf_counter
 import numpy as np
 from pydantic import TypeAdapter
 
-from ..columns import INDICATOR_COLUMNS, MEASUREMENT_COLUMNS, TRUE_COLUMNS  # noqa: F401
+from ..columns import INDICATOR_COLUMNS, TRUE_COLUMNS
 from ..controllers import ControllerSpec
 from ..ground_motions import RecordSpec
 from ..indicators import IndicatorSettings, global_indicator_names, global_indicators, tracking_indicators
@@ -22,6 +22,7 @@ from ..results.io import atomic_write_parquet
 from ..sensors import SensorSpec
 from ..signals import SignalSpec
 from ..simulate import prepare_tracking
+from ..status import RunStatus
 
 
 @cache
@@ -126,14 +127,14 @@ def _vrths_case(vrths_json, fs, base_dir, plant_json, substeps):
 
 def _new_row(run):
     row = {"run_id": run["run_id"], "study": run["study"], "signal": run["signal"],
-           "controller": run["controller"], "status": "ok", "message": "", "fail_time_s": np.nan}
+           "controller": run["controller"], "status": RunStatus.OK.value, "message": "", "fail_time_s": np.nan}
     row.update(dict.fromkeys(INDICATOR_COLUMNS, np.nan))
     row.update(run.get("columns", {}))
     return row
 
 
 def _error(row, exc):
-    row.update(status="error", message=f"{type(exc).__name__}: {exc}")
+    row.update(status=RunStatus.ERROR.value, message=f"{type(exc).__name__}: {exc}")
     row["traceback"] = "".join(traceback.format_exception(exc, limit=5))
 
 
@@ -149,7 +150,7 @@ def _finish_row(run, row, res, histories_dir):
         row.update(dict.fromkeys(global_indicator_names(res.ref_floors.shape[1], settings.profile), np.nan))
     if res.x_true is not None:
         row.update(dict.fromkeys(TRUE_COLUMNS.values(), np.nan))
-    if res.status != "ok":
+    if res.status != RunStatus.OK:
         row.update(status=res.status, message=res.reason, fail_time_s=res.fail_time_s)
         if res.capacity_limit == res.capacity_limit:  # a capacity status: the limit and the value that reached it
             row.update(capacity_limit=res.capacity_limit, capacity_value=res.capacity_value)
@@ -172,7 +173,7 @@ def execute_run(run: dict, base_dir: str, histories_dir: str | None) -> dict:
     try:
         res = prepare_run(run, Path(base_dir), row).run()
         _finish_row(run, row, res, histories_dir)
-    except Exception as exc:  # a run that raises is a row, not a crash of the sweep
+    except Exception as exc:  # noqa: BLE001 - a run that raises is a row, not a crash of the sweep
         _error(row, exc)
     row["wall_s"] = perf_counter() - t0
     return row
@@ -205,7 +206,7 @@ def execute_runs(runs, base_dir: str, histories_dir: str | None) -> list:
             if isinstance(loop, Exception):
                 raise loop
             _finish_row(runs[i], rows[i], pr.finish(loop), histories_dir)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:  # noqa: BLE001 - a run that raises is a row
             _error(rows[i], exc)
     share = (perf_counter() - t0) / len(runs)
     for row in rows:

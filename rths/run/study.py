@@ -16,6 +16,7 @@ import json
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
@@ -23,6 +24,7 @@ from .. import __version__
 from ..results.io import atomic_write_bytes
 from ..results.layout import HISTORIES_FOLDER, RUNS_FOLDER, SELECTION_FILE
 from ..results.tables import library_versions, results_table, select_point, write_tables
+from ..status import CAPACITY_STATUSES, DIVERGED_STATUSES, FAILED_STATUSES
 from .executors import run_dask, run_processes, run_serial
 
 
@@ -55,9 +57,9 @@ class RunCounts:
     reused: int = 0
     computed: int = 0  # no stored result (with fresh: every run)
     recomputed: int = 0  # a stored result that was stale (parameters, code), an error, or unreadable
-    failed: int = 0  # rows with status error after this invocation
-    diverged: int = 0
-    capacity: int = 0  # rows that ended at the actuator's capacity (force_capacity, stroke_capacity, ...)
+    failed: int = 0  # rows with status error (FAILED_STATUSES) after this invocation
+    diverged: int = 0  # DIVERGED_STATUSES
+    capacity: int = 0  # rows that ended at the actuator's capacity (CAPACITY_STATUSES: force_capacity, ...)
     unreadable: list = field(default_factory=list)  # run files that were corrupt or truncated
     fresh: bool = False  # --fresh: every run computed, no stored one read (so none is "stale")
 
@@ -185,6 +187,7 @@ def compute_runs(study, root, jobs: int = 1, progress=None, executor: str = "aut
                 and not _history_file(hist_dir, r["run_id"]).is_file():
             verdict = "history"  # histories asked for now, not stored then
         if verdict is None:
+            assert rec is not None  # reuse_verdict passes a stored record only
             results[r["run_id"]] = rec["result"]
             counts.reused += 1
             continue
@@ -198,7 +201,7 @@ def compute_runs(study, root, jobs: int = 1, progress=None, executor: str = "aut
         progress(len(results), counts.total, None)
 
     # runs with equal parameters are computed once; each keeps its own row and files
-    groups = {}
+    groups: dict[str, list[dict[str, Any]]] = {}
     for r, _ in todo:
         groups.setdefault(digest(r["params"]), []).append(r)
     tasks, members = [], {}
@@ -238,9 +241,9 @@ def compute_runs(study, root, jobs: int = 1, progress=None, executor: str = "aut
                 row[col] = r["columns"][col]
         row["axes"] = r["axes"]
         rows.append(row)
-    counts.failed = sum(row["status"] == "error" for row in rows)
-    counts.diverged = sum(row["status"] == "diverged" for row in rows)
-    counts.capacity = sum(str(row["status"]).endswith("_capacity") for row in rows)
+    counts.failed = sum(row["status"] in FAILED_STATUSES for row in rows)
+    counts.diverged = sum(row["status"] in DIVERGED_STATUSES for row in rows)
+    counts.capacity = sum(row["status"] in CAPACITY_STATUSES for row in rows)
     return rows, counts, code
 
 

@@ -4,4 +4,4 @@ expansion into runs.
     from rths.study import load_study, load_studies
 """
 
-from .load import load_studies, load_study  # noqa: F401
+from .load import load_studies, load_study  # noqa: F401 - re-exported

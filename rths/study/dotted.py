@@ -2,6 +2,7 @@
 schema both use (a leaf module, so that neither imports the other)."""
 
 import re
+from typing import Any
 
 
 class DottedKeyError(ValueError):
@@ -11,7 +12,7 @@ class DottedKeyError(ValueError):
 _INDEX = re.compile(r"^[0-9]+$")
 
 
-def _list_index(node: list, part: str, done: list) -> int:
+def _list_index(node: list[Any], part: str, done: list[str]) -> int:
     """The element ``part`` of the list at ``done`` (its dotted key parts), or DottedKeyError."""
     n = len(node)
     at = ".".join(done)

@@ -228,7 +228,9 @@ def expand_runs(config: StudyConfig, raw: dict, lines: dict, source: str, base_d
         raise ConfigError(issues)
     axes = config.axes
     groups = config.groups()
-    runs, seen, digests, durations = [], set(), {}, {}
+    runs, seen = [], set()
+    digests: dict[Path, str] = {}  # a file's sha256, each file read once
+    durations: dict[str, float] = {}  # a record's length [s], each record loaded once
     for pairs in group_points(groups):
         point = [v for _, v in pairs]
         if axes:

@@ -4,6 +4,7 @@ blocks, validate, expand. Every problem of a file is reported at once as
 
 import copy
 import traceback
+from collections.abc import Sequence
 from pathlib import Path
 
 from pydantic import ValidationError
@@ -34,7 +35,8 @@ def _read_file(path):
     path = Path(path)
     source = str(path)
     if not path.is_file():
-        raise ConfigError([(source, "config file not found" if not path.exists() else "expected a YAML file, found a folder")])
+        raise ConfigError([(source, "config file not found" if not path.exists()
+                            else "expected a YAML file, found a folder")])
     try:
         data = path.read_bytes()
     except OSError as exc:
@@ -54,7 +56,8 @@ def _read_file(path):
     out = []
     for i, st in enumerate(studies):
         if not isinstance(st, dict):
-            raise ConfigError([(f"{source}:{_line_of(lines, ('studies', i))}: studies.{i}", "expected a study mapping")])
+            raise ConfigError([(f"{source}:{_line_of(lines, ('studies', i))}: studies.{i}",
+                                "expected a study mapping")])
         # line numbers: the study's own keys, then the defaults it inherits
         sub = {p[1:]: ln for p, ln in lines.items() if p[:1] == ("defaults",)}
         sub.update({p[2:]: ln for p, ln in lines.items() if p[:2] == ("studies", i) and len(p) > 2})
@@ -62,7 +65,7 @@ def _read_file(path):
     return out, True
 
 
-def load_study(path, overrides: list[str] = (), out_dir=None) -> Study:
+def load_study(path, overrides: Sequence[str] = (), out_dir=None) -> Study:
     """Read, validate and expand a one-study config. Raises :class:`ConfigError` listing every issue."""
     studies = load_studies(path, overrides, out_dir)
     if len(studies) != 1:
@@ -77,7 +80,7 @@ def _internal_error(exc) -> str:
     return f"{INTERNAL_ERROR} ({type(exc).__name__}{site}: {exc}); please report it"
 
 
-def load_studies(path, overrides: list[str] = (), out_dir=None, only=None, studies=None, cuts=(),
+def load_studies(path, overrides: Sequence[str] = (), out_dir=None, only=None, studies=None, cuts=(),
                  notes=None, verb="running") -> list:
     """Every study of a config file, validated and expanded.
 

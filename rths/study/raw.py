@@ -24,7 +24,8 @@ def _fill_controller_types(raw):
 def path_of(data, dotted: str) -> tuple:
     """The key path of ``dotted`` in ``data``: its parts, those that address a list element as
     integers (``sensors.0.streams`` -> ``('sensors', 0, 'streams')``, the form of the line map's paths)."""
-    parts, node, out = dotted.split("."), data, []
+    parts, node = dotted.split("."), data
+    out: list[str | int] = []
     for part in parts:
         if isinstance(node, list) and _INDEX.match(part) and int(part) < len(node):
             out.append(int(part))

@@ -5,6 +5,7 @@ from pathlib import Path
 
 from ..errors import InputFileError
 from ..identification.results import load_identified_nominal, load_identified_scalar, load_identified_vector
+from ..results.layout import BEST_FILE, SELECTION_FILE
 from ..signals import resolve
 from .locations import _line_of, _where, did_you_mean
 from .sweep import SweepError, sweep_groups
@@ -17,9 +18,6 @@ IDENTIFIED_KEYS = {"nominal": {"order"}, "x0": {"estimator"}, "theta0": set(), "
 
 
 STUDY_PREFIX = "study:"
-
-
-from ..results.layout import BEST_FILE, SELECTION_FILE  # noqa: E402
 
 
 class _RefContext:
@@ -37,7 +35,8 @@ class _RefContext:
             return resolve(ref, base_dir), None
         name = ref[len(STUDY_PREFIX):]
         if name not in self.earlier:
-            raise ValueError(f"no earlier study named {name!r} in this file (have: {', '.join(self.earlier) or 'none'})")
+            raise ValueError(f"no earlier study named {name!r} in this file "
+                             f"(have: {', '.join(self.earlier) or 'none'})")
         return (self.out_dir or Path("results")) / name, name
 
     def earlier_sweep_value(self, name, key):

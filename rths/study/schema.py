@@ -154,7 +154,8 @@ class _RunStudy(BaseModel):
     study: str = Field(pattern=NAME_PATTERN, description="name; results go to DIR/<study>/")
     description: str = ""
     sample_rate_hz: float = Field(1024.0, gt=0, description="controller rate f_s [Hz]")
-    substeps: int = Field(2, ge=1, le=4096, description="RK4 plant sub-steps per controller tick (default measured, README)")
+    substeps: int = Field(2, ge=1, le=4096,
+                          description="RK4 plant sub-steps per controller tick (default measured, README)")
     plant: PlantParams = PlantParams()
     indicators: IndicatorSettings = IndicatorSettings()
     controllers: dict[str, ControllerSpec] = Field(min_length=1)
@@ -326,7 +327,11 @@ class VrthsSettings(BaseModel):
                                                 "the benchmark's partition, default: the protocol's (published 0, "
                                                 "rths 10)")
     duration_s: float | None = Field(None, gt=0, description="part of each record used (default: all)")
-    partition: Annotated[Annotated[Literal["silva2020"], Tag(PARTITION_SHORTHAND)] | Annotated[PartitionSpec, Tag(PARTITION_MAPPING)], Discriminator(_partition_form, custom_error_type="partition_form", custom_error_message="expected silva2020 or {type: silva2020, specimen, force_delay_ticks, m_e, " "k_e, zeta_e}")] | None = Field(
+    partition: Annotated[
+        Annotated[Literal["silva2020"], Tag(PARTITION_SHORTHAND)] | Annotated[PartitionSpec, Tag(PARTITION_MAPPING)],
+        Discriminator(_partition_form, custom_error_type="partition_form",
+                      custom_error_message="expected silva2020 or {type: silva2020, specimen, force_delay_ticks, m_e, "
+                                           "k_e, zeta_e}")] | None = Field(
         None, description="silva2020 (or {type: silva2020, specimen, force_delay_ticks, m_e, k_e, zeta_e}): the RTHS "
                           "benchmark's partition (NS = structure - specimen at DOF 1, the reference the whole linear "
                           "structure); default: the seed paper's (the MR damper in the plant between the ground and "
@@ -385,8 +390,8 @@ def _protocol_defaults(data):
     sensors = data.get("sensors")
     if isinstance(sensors, list):
         data["sensors"] = [{**x, "streams": defaults["noise_streams"]}
-                           if isinstance(x, dict) and x.get("type") == "band_limited_noise" and "streams" not in x else x
-                           for x in sensors]
+                           if isinstance(x, dict) and x.get("type") == "band_limited_noise" and "streams" not in x
+                           else x for x in sensors]
     return data
 
 
@@ -451,14 +456,15 @@ class TuneConfig(StudyConfig):
     """A robust calibration (``kind: tune``): the study's cases, plant samples and noise seeds
     are the set each trial's parameters are judged on (:mod:`rths.robust.tune`)."""
 
-    kind: Literal["tune"]
+    kind: Literal["tune"]  # type: ignore[assignment]  # pydantic: each subclass its own discriminator tag
     tune: TuneSpec
 
     @model_validator(mode="after")
     def _tuned_fields(self):
         t = self.tune
         if t.controller not in self.controllers:
-            raise ValueError(f"tune.controller: no controller named {t.controller!r} (have: {', '.join(self.controllers)})")
+            raise ValueError(f"tune.controller: no controller named {t.controller!r} "
+                             f"(have: {', '.join(self.controllers)})")
         spec = self.controllers[t.controller]
         fields = [f for f in type(spec).model_fields if f not in ("type",)]
         for name in t.params:
@@ -477,7 +483,7 @@ class SensitivityConfig(StudyConfig):
     """A global sensitivity study (``kind: sensitivity``): Sobol indices of an indicator to the
     uncertain parameters, sampled by SALib (:mod:`rths.robust.sensitivity`)."""
 
-    kind: Literal["sensitivity"]
+    kind: Literal["sensitivity"]  # type: ignore[assignment]  # pydantic: each subclass its own discriminator tag
     sensitivity: SensitivitySpec
 
     @model_validator(mode="after")
@@ -543,7 +549,7 @@ class Study:
         self.source = source
         self.base_dir = base_dir
         self.runs = runs
-        self.lines = {}  # the config's line numbers (for errors found later, e.g. in a tune's trials)
+        self.lines: dict[tuple[str | int, ...], int] = {}  # line numbers, for errors found later (a tune's trials)
 
     @property
     def name(self):

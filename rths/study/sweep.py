@@ -66,8 +66,8 @@ def expand_values(key, spec):
         if step == 0 or steps < 0:
             raise SweepError(key, f"a step of {step} never goes from {start} to {stop}")
         if not steps < MAX_RANGE_VALUES:  # inf and nan too: before the count becomes an integer
-            raise SweepError(key, f"the range from {_show(start)} to {_show(stop)} in steps of {_show(step)} has more than "
-                                  f"{MAX_RANGE_VALUES} values; expected at most {MAX_RANGE_VALUES}")
+            raise SweepError(key, f"the range from {_show(start)} to {_show(stop)} in steps of {_show(step)} "
+                                  f"has more than {MAX_RANGE_VALUES} values; expected at most {MAX_RANGE_VALUES}")
         n = int(math.floor(steps + 1e-9)) + 1
         if n > MAX_RANGE_VALUES:
             raise SweepError(key, f"the range has {n} values; expected at most {MAX_RANGE_VALUES}")

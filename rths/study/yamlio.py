@@ -132,9 +132,10 @@ def _top_level_bulk(data: bytes) -> str:
         first = next((ln for ln in data.split(b"\n", 50)[:50] if ln.strip() and not ln.lstrip().startswith(b"#")), b"")
         shown = first[:60].decode("utf-8", "replace")
         return f"; it does not begin as a YAML mapping of study settings (line 1: {shown!r}); is it a data file?"
-    spans = [(nxt[0] - cur[0], cur, nxt[1] - 1) for cur, nxt in zip(starts, [*starts[1:], (len(data), data.count(b"\n") + 2, "")])]
-    size, (_, line, key), last = max(spans)
-    return f"; `{key}:` (lines {line}-{last}) holds {100 * size / len(data):.0f} % of it"
+    ends = [*starts[1:], (len(data), data.count(b"\n") + 2, "")]
+    spans = [(nxt[0] - cur[0], cur, nxt[1] - 1) for cur, nxt in zip(starts, ends)]
+    size, (_, first_line, key), last = max(spans)
+    return f"; `{key}:` (lines {first_line}-{last}) holds {100 * size / len(data):.0f} % of it"
 
 
 def decode_config(data: bytes, source: str) -> str:
@@ -167,7 +168,8 @@ def _decode(data: bytes, source: str) -> str:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
         line = data[: exc.start].count(b"\n") + 1
-        raise ConfigError([(f"{source}:{line}", f"byte 0x{data[exc.start]:02x} is not UTF-8 text; expected a UTF-8 YAML file")]) from None
+        raise ConfigError([(f"{source}:{line}",
+                            f"byte 0x{data[exc.start]:02x} is not UTF-8 text; expected a UTF-8 YAML file")]) from None
     return text
 
 
@@ -197,7 +199,8 @@ def load_with_lines(text: str, source: str):
     except yaml.reader.ReaderError as exc:  # a character YAML does not allow (control characters)
         line = text[: max(0, exc.position)].count("\n") + 1
         code = ord(exc.character) if isinstance(exc.character, str) else int(exc.character)
-        raise ConfigError([(f"{source}:{line}: yaml", f"the control character U+{code:04X} is not allowed in YAML text")]) from None
+        raise ConfigError([(f"{source}:{line}: yaml",
+                            f"the control character U+{code:04X} is not allowed in YAML text")]) from None
     except yaml.YAMLError as exc:
         raise ConfigError([(f"{source}: yaml", str(exc))]) from None
     except RecursionError:

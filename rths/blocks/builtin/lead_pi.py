@@ -84,13 +84,14 @@ class LeadPiState(NamedTuple):
 
 def lead_pi_setup(p: LeadPiController, ctx) -> LeadPiState:
     T, N = 1.0 / float(ctx.fs), int(ctx.n_ticks)
-    lead = [float(np.asarray(m).item()) for m in tustin_ss(*lead_state_space(p.lead_numerator, p.lead_denominator), T)]
-    pi = [float(np.asarray(m).item()) for m in tustin_ss(0.0, 1.0, p.ki, p.kp, T)]
+    A, B, C, D = lead_state_space(p.lead_numerator, p.lead_denominator)
+    la, lb, lc, ld = (float(np.asarray(m).item()) for m in tustin_ss(A, B, C, D, T))
+    pa, pb, pc, pd = (float(np.asarray(m).item()) for m in tustin_ss(0.0, 1.0, p.ki, p.kp, T))
     conv = p.converters
     limit = math.inf if conv is None or conv.saturation is None else float(conv.saturation)
     quantum = 0.0 if conv is None or conv.quantum is None else float(conv.quantum)
-    return LeadPiState(*lead, *pi, limit, quantum, np.zeros(2), ctx.history(N), ctx.zeros(N), ctx.history(N),
-                       np.zeros((N, 0)))
+    return LeadPiState(la, lb, lc, ld, pa, pb, pc, pd, limit, quantum, np.zeros(2), ctx.history(N), ctx.zeros(N),
+                       ctx.history(N), np.zeros((N, 0)))
 
 
 class LeadPiBlock(ControllerBlock):

@@ -6,7 +6,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ...blocks.status import STATUS_BOUND, STATUS_NONFINITE
+from ...status import LoopStatus
 from ..kernels.frame import frame_step
 from ..protocol import BlockParams, SubstructureBlock
 
@@ -51,13 +51,13 @@ class ShearFrameBlock(SubstructureBlock):
 
     @staticmethod
     def desired(s, k):
-        status = 0
+        status = LoopStatus.OK
         for i in range(s.floors.shape[1]):
             s.floors[k, i] = s.y[i]
             if not np.isfinite(s.y[i]):
-                status = STATUS_NONFINITE
+                status = LoopStatus.NONFINITE
             elif abs(s.y[i]) > s.bound:
-                status = STATUS_BOUND
+                status = LoopStatus.BOUND
         return s.y[0], status
 
     @staticmethod

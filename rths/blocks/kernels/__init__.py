@@ -6,8 +6,9 @@ new process loads the compiled code from the cache instead of compiling.
 numba keys a cached function on its own source file only: after an edit of ``plant.py`` a
 cached function of another file that calls it would still hold the old plant. So the cache
 lives in a folder named after a hash of every source file of :mod:`rths.blocks` (the kernels,
-the built-in blocks, the status codes): any edit starts a fresh cache, and every process with
-the same sources (the workers of a sweep included) shares one. The folder is in
+the built-in blocks) and of :mod:`rths.status` (the status codes, compiled in as constants): any
+edit starts a fresh cache, and every process with the same sources (the workers of a sweep
+included) shares one. The folder is in
 ``$RTHS_NUMBA_CACHE_DIR``, else ``$NUMBA_CACHE_DIR``, else the user's cache folder
 (:func:`user_cache_dir`, platformdirs: ``~/.cache/rths`` on Linux), never in the installed package (which a
 system install cannot write, and every user would share).
@@ -21,7 +22,6 @@ the same (the arithmetic is IEEE double either way, tested bit for bit in tests/
 
 import hashlib
 import os
-import sys
 from pathlib import Path
 
 LANE_BLOCK = 8
@@ -30,8 +30,8 @@ the plants' blocks of lanes (:mod:`.lanes`) and a controller's ``step_lanes``.""
 
 _HERE = Path(__file__).resolve().parent
 _BLOCKS = _HERE.parent
-_SOURCES = sorted(p for p in _BLOCKS.rglob("*.py") if "__pycache__" not in p.parts)
-SOURCE_DIGEST = hashlib.sha256(b"".join(p.relative_to(_BLOCKS).as_posix().encode() + p.read_bytes()
+_SOURCES = [*sorted(p for p in _BLOCKS.rglob("*.py") if "__pycache__" not in p.parts), _BLOCKS.parent / "status.py"]
+SOURCE_DIGEST = hashlib.sha256(b"".join(p.relative_to(_BLOCKS.parent).as_posix().encode() + p.read_bytes()
                                         for p in _SOURCES)).hexdigest()[:16]
 
 

@@ -258,7 +258,8 @@ def step_source(q: int, n: int, taps: int, causal: bool, ring: bool = False) -> 
 
     back = q if causal else q - 1
     body = ["    W = work_flat", *([] if ring else ["    Lu = L[0]"]), f"    for j in range({B}):",
-            f"        {w('on')} = 1.0 if alive[j] else 0.0", f"        {w('dm')} = dm[j]", f"        {w('d')} = d[k, j]"]
+            f"        {w('on')} = 1.0 if alive[j] else 0.0", f"        {w('dm')} = dm[j]",
+            f"        {w('d')} = d[k, j]"]
     for i in range(1, taps):  # the window: the past rows the step reads
         if ring:
             body += [f"    ok_t{i} = k - {i} >= 0"]
@@ -274,7 +275,7 @@ def step_source(q: int, n: int, taps: int, causal: bool, ring: bool = False) -> 
             body.append(f"        {w(f'dc{i}')} = dc[at, j]")
         if i < q:
             body.append(f"        {w(f'r{i}')} = r[at, j]")
-    lane = []
+    lane: list[str] = []
     a = lane.append
 
     def taps_of(acc, first, past):  # acc = sum_i w_i seq_k-iL over the taps that exist (tap 0 always does)
@@ -348,7 +349,8 @@ def step_source(q: int, n: int, taps: int, causal: bool, ring: bool = False) -> 
         for c in range(q):
             a(f"{w('P', i * q + c)} = p{i}_{c} if on else p{i}_{c}_0")
     if ring:  # the window of the next tick: shifted by one, this tick's values first
-        for past, size, now in (("d", taps - 1, w("d")), ("dff", taps - 1, "ff"), ("dc", back, "c_"), ("r", q - 1, "rk")):
+        shifts = (("d", taps - 1, w("d")), ("dff", taps - 1, "ff"), ("dc", back, "c_"), ("r", q - 1, "rk"))
+        for past, size, now in shifts:
             for i in range(size, 1, -1):
                 a(f"{w(past + str(i))} = {w(past + str(i - 1))}")
             if size >= 1:

@@ -13,7 +13,7 @@ the NS the force measured on the physical substructure), so the step is explicit
 
 import numpy as np
 
-from ..status import STATUS_BOUND, STATUS_NONFINITE, STATUS_OK
+from ...status import LoopStatus
 from . import njit
 from .plant import bouc_wen_rate, damper_force
 
@@ -82,9 +82,9 @@ def run_reference(ag, fs, n_sub, P, vel_index, bound, Phi, Psi, ga, gf, y, y_pre
         for i in range(n):
             floors[k, i] = y[i]
             if not np.isfinite(y[i]):
-                return STATUS_NONFINITE, k
+                return LoopStatus.NONFINITE, k
             if abs(y[i]) > bound:
-                return STATUS_BOUND, k
+                return LoopStatus.BOUND, k
         x1_prev = x1
         frame_step(Phi, Psi, ga, gf, y, y_prev, y_next, ag[k], f)
-    return STATUS_OK, N
+    return LoopStatus.OK, N

@@ -11,7 +11,7 @@ controller (:func:`rths.identification.run_identification_test`), for any plant 
 
 import numpy as np
 
-from ..status import STATUS_NONFINITE, STATUS_OK, STATUS_STROKE
+from ...status import LoopStatus
 from . import njit
 from .plant import damper_force, rk4_substep
 
@@ -32,7 +32,7 @@ def run_open_loop(u_fine, fs, n_sub, P, stroke_limit, s, dm, force):
 
     Returns
     -------
-    status, k_stop : a code of :mod:`rths.blocks.status` and the tick the run stopped at (N when it
+    status, k_stop : a :class:`rths.status.LoopStatus` and the tick the run stopped at (N when it
     did not), as the composed loop returns them (:func:`rths.blocks.compose.composed_loop`).
     """
     N = dm.shape[0]
@@ -42,12 +42,12 @@ def run_open_loop(u_fine, fs, n_sub, P, stroke_limit, s, dm, force):
         dm[k] = x
         force[k] = damper_force(v, E, P)
         if not np.isfinite(x) or not np.isfinite(force[k]):
-            return STATUS_NONFINITE, k
+            return LoopStatus.NONFINITE, k
         if abs(x) > stroke_limit:
-            return STATUS_STROKE, k
+            return LoopStatus.STROKE_LIMIT, k
         for i in range(n_sub):
             j = 2 * (k * n_sub + i)
             qp, xv, pL, x, v, E = rk4_substep(qp, xv, pL, x, v, E, u_fine[j], u_fine[j + 1], u_fine[j + 2], h, P)
     s[0], s[1], s[2], s[3], s[4], s[5] = qp, xv, pL, x, v, E
-    return STATUS_OK, N
+    return LoopStatus.OK, N
 

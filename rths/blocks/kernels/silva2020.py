@@ -114,7 +114,8 @@ def _block_tick(Wb, X, P, dc, alive, base, n, n_sub, h, first):
     block_out(Wb, X, alive, base, n)
 
 
-@njit(cache=True, _nrt=False, error_model="numpy")  # as the ensemble loop: it allocates nothing, so no reference counting
+# as the ensemble loop: it allocates nothing, so no reference counting
+@njit(cache=True, _nrt=False, error_model="numpy")
 def silva2020_tick_lanes(X, P, dc, alive, n_sub, h, W, first):
     """:func:`silva2020_tick` for every alive lane of an ensemble, bit-identical to it lane by lane,
     in blocks of ``LANE_BLOCK`` vectorised across lanes (as :func:`rths.blocks.kernels.plant.plant_tick_lanes`).
