@@ -70,6 +70,19 @@ def indicators(out, study):
     return pd.read_parquet(Path(out) / study / "indicators.parquet")
 
 
+def fuzz_settings(examples):
+    """hypothesis's settings of the property tests: ``RTHS_FUZZ_EXAMPLES`` examples (else ``examples``),
+    derandomized (seeded from each test) unless ``RTHS_FUZZ_RANDOM`` is set, no example database, no
+    deadline and no health check."""
+    import os
+
+    from hypothesis import HealthCheck, settings
+
+    return settings(max_examples=int(os.environ.get("RTHS_FUZZ_EXAMPLES", str(examples))), deadline=None,
+                    derandomize=not os.environ.get("RTHS_FUZZ_RANDOM"), database=None,
+                    suppress_health_check=list(HealthCheck))
+
+
 def key_paths(node, path=()):
     """Every path (a tuple of keys and list indices) into a parsed YAML document, the root's () first."""
     yield path

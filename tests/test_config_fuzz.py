@@ -12,8 +12,8 @@ import time
 import config_mutants
 import pytest
 import yaml
-from helpers import key_paths
-from hypothesis import HealthCheck, event, given, settings
+from helpers import fuzz_settings, key_paths
+from hypothesis import event, given
 from hypothesis import strategies as st
 
 import rths.study.expand as expand_mod
@@ -27,8 +27,7 @@ TIME_BOUND_S = 20.0
 # the loader's catch-all off (tests/conftest.py): an internal error fails the test with its traceback
 # instead of becoming "rths could not check this config ... please report it"
 pytestmark = pytest.mark.usefixtures("no_catch_all")
-FUZZ = settings(max_examples=EXAMPLES, deadline=None, derandomize=not os.environ.get("RTHS_FUZZ_RANDOM"), database=None,
-                suppress_health_check=list(HealthCheck))
+FUZZ = fuzz_settings(EXAMPLES)
 
 
 @pytest.fixture(scope="module")

@@ -3,13 +3,13 @@ selections and stored run files either load or raise rths's own error naming the
 
 import json
 import math
-import os
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
-from hypothesis import HealthCheck, given, settings
+from helpers import fuzz_settings
+from hypothesis import given
 from hypothesis import strategies as st
 
 from rths.errors import InputFileError
@@ -18,9 +18,7 @@ from rths.identification import load_identified_nominal, load_identified_scalar,
 from rths.results import store
 from rths.signals import read_displacement_csv
 
-PROPS = settings(max_examples=int(os.environ.get("RTHS_FUZZ_EXAMPLES", "200")), deadline=None,
-                 derandomize=not os.environ.get("RTHS_FUZZ_RANDOM"), database=None,
-                 suppress_health_check=list(HealthCheck))
+PROPS = fuzz_settings(200)
 
 CELL = st.one_of(st.floats(allow_nan=True, allow_infinity=True).map(repr), st.integers(-10**20, 10**20).map(str),
                  st.text(max_size=6), st.sampled_from(["", "nan", "inf", "1e999", "1D-3", "time_s", "x", "\x00",

@@ -25,7 +25,8 @@ from unittest import mock
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, event, given, settings
+from helpers import fuzz_settings
+from hypothesis import event, given, settings
 from hypothesis import strategies as st
 from pydantic import TypeAdapter, ValidationError
 
@@ -49,9 +50,7 @@ from rths.study.locations import INTERNAL_ERROR
 from rths.vrths import prepare_ground_motion
 
 RECORD = TypeAdapter(RecordSpec)
-PROPS = settings(max_examples=int(os.environ.get("RTHS_FUZZ_EXAMPLES", "200")), deadline=None,
-                 derandomize=not os.environ.get("RTHS_FUZZ_RANDOM"), database=None,
-                 suppress_health_check=list(HealthCheck))
+PROPS = fuzz_settings(200)
 
 
 def chirp(**kw):
