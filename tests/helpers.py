@@ -50,6 +50,17 @@ def rths_process(*args, env=None, timeout=600, **kw):
                           timeout=timeout, **kw)
 
 
+UNSTABLE_STUDY = """\
+study: unstable
+signals:
+  sine: {type: sine, frequency_hz: 2.0, amplitude_m: 0.005, duration_s: 3.0}
+controllers:
+  im: {}
+  proposed: {kp: 2.0, ki: 1.0, integral: raw}
+"""
+"""Two runs, one diverging: K_I = 1 on a raw sum is unstable at 1024 Hz (model-spec 3.4); ``im`` stays ok."""
+
+
 def write(folder, text, name="study.yaml"):
     """``folder/name`` holding ``text``, dedented (textwrap.dedent: a literal may be indented with
     the code); its path."""

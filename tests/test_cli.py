@@ -5,7 +5,7 @@ import json
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
-from helpers import invoke, write
+from helpers import UNSTABLE_STUDY, invoke, write
 
 from rths.bundled import example_path
 from rths.columns import MEASUREMENT_COLUMNS
@@ -179,15 +179,7 @@ def test_jobs_1_and_2_give_identical_tables(tmp_path):
 
 
 def test_diverging_run_is_a_row_not_a_crash(tmp_path):
-    # K_I = 1 on a raw sum is unstable at 1024 Hz (model-spec 3.4)
-    cfg = write(tmp_path, """\
-        study: unstable
-        signals:
-          sine: {type: sine, frequency_hz: 2.0, amplitude_m: 0.005, duration_s: 3.0}
-        controllers:
-          im: {}
-          proposed: {kp: 2.0, ki: 1.0, integral: raw}
-        """)
+    cfg = write(tmp_path, UNSTABLE_STUDY)
     res = invoke("run", cfg, "--out", tmp_path / "out")
     assert res.exit_code == 1, res.output  # a run not ok: the command says so (the others still ran)
     df = pd.read_parquet(tmp_path / "out" / "unstable" / "indicators.parquet").set_index("controller")

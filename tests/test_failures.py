@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from helpers import DOC_EXAMPLES, invoke, last_line, write
+from helpers import DOC_EXAMPLES, UNSTABLE_STUDY, invoke, last_line, write
 
 from rths.blocks.kernels import CACHE_DIR
 
@@ -18,19 +18,8 @@ def line_of(path, text):
     return lines.index(text) + 1
 
 
-UNSTABLE = """\
-study: unstable
-signals:
-  sine: {type: sine, frequency_hz: 2.0, amplitude_m: 0.005, duration_s: 3.0}
-controllers:
-  im: {}
-  proposed: {kp: 2.0, ki: 1.0, integral: raw}
-"""
-
-
 def test_a_run_that_diverges_makes_run_exit_1_and_the_last_line_counts_it(tmp_path):
-    # K_I = 1 on a raw sum is unstable at 1024 Hz (tests/test_cli.py)
-    cfg = write(tmp_path, UNSTABLE, "u.yaml")
+    cfg = write(tmp_path, UNSTABLE_STUDY, "u.yaml")
     res = invoke("run", cfg, "--out", tmp_path / "out", "-q")
     assert res.exit_code == 1, res.output
     assert last_line(res) == "unstable: 2 runs: 0 reused, 2 computed, 0 recomputed (stale), 0 failed, 1 diverged"
@@ -48,7 +37,7 @@ def test_several_studies_end_with_a_line_for_the_invocation(tmp_path):
     fine = "study: fine\nsignals:\n  sine: {type: sine, frequency_hz: 2.0, amplitude_m: 0.005, duration_s: 1.0}\n" \
            "controllers:\n  im: {}\n"
     cfg = tmp_path / "m.yaml"
-    cfg.write_text("studies:\n" + "".join("  - " + textwrap.indent(s, "    ")[4:] for s in (UNSTABLE, fine)))
+    cfg.write_text("studies:\n" + "".join("  - " + textwrap.indent(s, "    ")[4:] for s in (UNSTABLE_STUDY, fine)))
     res = invoke("run", cfg, "--out", tmp_path / "out", "-q")
     assert res.exit_code == 1, res.output
     lines = res.output.strip().splitlines()
