@@ -74,6 +74,7 @@ class Composition:
         self.plant, self.controller = plant, controller
         self.sensors = tuple(sensors)
         self.substructure = substructure
+        _check_wiring(self.key())
 
     def roles(self):
         out = [("p_", self.plant), ("c_", self.controller)]
@@ -92,6 +93,19 @@ class Composition:
         if self.substructure is not None:
             parts.append(f"substructure {self.substructure.name}")
         return ", ".join(parts)
+
+
+@functools.cache
+def _check_wiring(key):
+    """:func:`rths.blocks.wiring.check_wiring` of a one-channel loop, once per process and blocks."""
+    from .wiring import check_wiring
+
+    plant, controller, sensors, substructure = key
+    roles = [("plant", (plant,)), ("controller", (controller,))]
+    roles += [(f"sensor {i}", (b,)) for i, b in enumerate(sensors)]
+    if substructure is not None:
+        roles.append(("substructure", (substructure,)))
+    check_wiring(roles, None)
 
 
 def _body(prefix, block, fname, inputs, outputs, alias, lane=None):
@@ -130,7 +144,10 @@ def lane_kinds(block):
 
 
 def lanes_possible(comp) -> bool:
-    """Whether every block's State can be stacked over lanes (see :func:`lane_kinds`)."""
+    """Whether every block's State can be stacked over lanes (see :func:`lane_kinds`); a vector loop's
+    cannot (yet: its runs go one at a time)."""
+    if getattr(comp, "channels", None) is not None:
+        return False
     return all(lane_kinds(b) is not None for _, b in comp.roles())
 
 
@@ -177,8 +194,11 @@ def loop_source(comp: Composition, variant=None) -> str:
         *imports,
         "",
         "",
-        *_single_loop(comp, aliases),
     ]
+    vector_loop = getattr(comp, "vector_loop", None)  # a rths.blocks.vector.VectorComposition: its own
+    if vector_loop is not None:  # loop, run by run (no lane loop yet)
+        return "\n".join([*lines, *vector_loop(aliases)]) + "\n"
+    lines += _single_loop(comp, aliases)
     if lanes_possible(comp):
         lines += ["", "", *_lane_loop(comp, aliases, records, variant)]
     return "\n".join(lines) + "\n"

@@ -127,6 +127,8 @@ class _Renamer(ast.NodeTransformer):
             target = self.params[name]
             if isinstance(target, tuple):  # ("lane", ARRAY): the lane's row of a loop array
                 return ast.copy_location(_lane_whole(target[1], self.lane, 0), node)
+            if not target.isidentifier():  # an expression: one channel of a vector signal (x_meas[0])
+                return ast.copy_location(ast.parse(target, mode="eval").body, node)
             return ast.copy_location(ast.Name(id=target, ctx=node.ctx), node)
         if name in self.locals:
             return ast.copy_location(ast.Name(id=f"{self.prefix}_{name}", ctx=node.ctx), node)
@@ -167,7 +169,8 @@ def inline_function(fn, prefix: str, inputs: dict, outputs, module_alias: str, f
     ----------
     fn : the block function; its first parameter is the state, the others its inputs.
     prefix : the block's prefix for its state fields and locals (e.g. ``"c_"``).
-    inputs : {parameter name: loop variable}, for every parameter but the state.
+    inputs : {parameter name: loop variable, or an expression of the loop's variables (one
+        channel of a vector signal: ``"x_meas[0]"``)}, for every parameter but the state.
     outputs : the loop variable(s) the final ``return`` assigns (a name, a tuple of names, or
         None for a function that returns nothing).
     module_alias : the name of the block's module in the generated source.

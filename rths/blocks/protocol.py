@@ -41,6 +41,17 @@ A block is a class with
 
   ``k`` is the tick, ``d`` the desired displacement history (N,) (read up to ``d[k]``), ``dm``
   and ``f`` the measured displacement [m] and force [N] at t_k.
+
+  Each input and output is a :class:`Port` (name, unit, shape) of the kind's table
+  :data:`PORTS`, the one place the loop's signals are declared; :data:`FUNCTIONS` is the same
+  table by name. The composer wires the ports by signal (:mod:`rths.blocks.wiring`) and checks
+  units and shapes before anything compiles.
+* ``vector``: False (the default) for a block of one channel, whose ports are numbers; True for
+  a block whose ports are arrays over a vector loop's channels (``ctx.channels`` of them: a MIMO
+  plant, a coupled controller), ``d`` then (N, channels); see :mod:`rths.blocks.vector`. In a
+  vector loop a scalar block runs once per channel, unchanged. ``channels(params)``: the count a
+  vector block's parameters fix (checked against the loop's). ``port_units``: a port whose unit
+  is not the kind's (the wiring refuses a signal whose units differ along its wire).
 * ``histories``: ``{column: field}``, state arrays of N rows saved as time histories.
 * optional, for ensembles: a plant's ``step_lanes(s, k, dc, alive)`` advances every lane of a
   chunk at once, its state stacked lane first (field value ``v`` of lane m at ``v[m]``). A
@@ -76,16 +87,68 @@ from ..model_base import STRICT_MODEL
 
 KINDS = ("controller", "plant", "substructure", "sensor")
 
-# per kind: function name -> (its inputs after the state, its outputs; None: nothing, a
-# tuple: several), and whether a block of the kind must define it
+CHANNELS = "channels"
+"""The size name of a vector port: the loop's channels (its actuators), from the configuration."""
+TICKS = "ticks"
+"""The size name of a history's rows: the run's N."""
+
+
+@dataclass(frozen=True)
+class Port:
+    """A signal a per-tick function takes or gives: its name, its unit and its shape. A shape is a
+    tuple of sizes, each a number or a size name (:data:`CHANNELS`, :data:`TICKS`); ``()`` is a
+    number. A kind's table (:data:`PORTS`) writes every signal that the loop's channels can make a
+    vector with :data:`CHANNELS`: a block that is not :attr:`Block.vector` takes and gives one
+    channel (the size dropped), a vector block all of them."""
+
+    name: str
+    unit: str
+    shape: tuple[str | int, ...] = ()
+
+    def for_block(self, vector: bool) -> "Port":
+        """The port as a block sees it: a scalar block's drops the :data:`CHANNELS` size."""
+        if vector:
+            return self
+        return Port(self.name, self.unit, tuple(n for n in self.shape if n != CHANNELS))
+
+    def resolved(self, sizes: dict[str, int]) -> tuple[int, ...]:
+        """The shape with its size names replaced by ``sizes`` (e.g. {"channels": 2, "ticks": N})."""
+        return tuple(n if isinstance(n, int) else sizes[n] for n in self.shape)
+
+
+_TICK = Port("k", "tick")
+_HISTORY = Port("d", "m", (TICKS, CHANNELS))  # the desired displacement, read up to d[k]
+_X, _F = Port("x", "m", (CHANNELS,)), Port("f", "N", (CHANNELS,))
+_DC = Port("dc", "m", (CHANNELS,))
+
+# per kind: function name -> (its input ports after the state, its output ports; None: nothing,
+# a tuple: several), and whether a block of the kind must define it. Port names are the signals'
+# names in the loop's wiring (rths.blocks.wiring).
+PortSpec = tuple[tuple[Port, ...], Port | tuple[Port, ...] | None, bool]
+PORTS: dict[str, dict[str, PortSpec]] = {
+    "controller": {"step": ((_TICK, _HISTORY, Port("dm", "m", (CHANNELS,)), _F), _DC, True)},
+    "plant": {"output": ((), (_X, _F), True), "step": ((_TICK, _DC), None, True),
+              "actuator": ((), (Port("force", "N", (CHANNELS,)), Port("velocity", "m/s", (CHANNELS,))), False)},
+    "substructure": {"desired": ((_TICK,), (Port("d", "m", (CHANNELS,)), Port("status", "code")), True),
+                     "step": ((_TICK, _F), None, True)},
+    "sensor": {"measure": ((_TICK, _X, _F), (_X, _F), False),
+               "desired": ((_TICK, Port("d", "m", (CHANNELS,))), Port("d", "m", (CHANNELS,)), False),
+               "command": ((_TICK, _DC), _DC, False)},
+}
+
+
+def _names(ports: Port | tuple[Port, ...] | None) -> str | tuple[str, ...] | None:
+    if ports is None or isinstance(ports, Port):
+        return None if ports is None else ports.name
+    return tuple(p.name for p in ports)
+
+
+# the same table by name: function name -> (input names, output name(s), required)
 FunctionSpec = tuple[tuple[str, ...], str | tuple[str, ...] | None, bool]
 FUNCTIONS: dict[str, dict[str, FunctionSpec]] = {
-    "controller": {"step": (("k", "d", "dm", "f"), "dc", True)},
-    "plant": {"output": ((), ("x", "f"), True), "step": (("k", "dc"), None, True),
-              "actuator": ((), ("force", "velocity"), False)},
-    "substructure": {"desired": (("k",), ("d", "status"), True), "step": (("k", "f"), None, True)},
-    "sensor": {"measure": (("k", "x", "f"), ("x", "f"), False), "desired": (("k", "d"), "d", False),
-               "command": (("k", "dc"), "dc", False)},
+    kind: {fname: (tuple(p.name for p in ins), _names(outs), required)
+           for fname, (ins, outs, required) in table.items()}
+    for kind, table in PORTS.items()
 }
 
 
@@ -104,6 +167,7 @@ class Context:
     substeps: int = 2  # the study's plant sub-steps per tick
     seed: int | None = None  # the run's random seed (sensor noise), when it has one
     extra: dict[str, Any] = field(default_factory=dict)  # kind-specific inputs (a substructure's ground motion ...)
+    channels: int = 1  # the loop's channels (actuators): a vector block's port length
     lanes: bool = False  # set up for an ensemble: zeros() may return placeholders (below)
 
     def zeros(self, shape: int | tuple[int, ...]) -> np.ndarray:
@@ -175,10 +239,37 @@ class Block:
     Params: ClassVar[type[BaseModel]] = BlockParams
     State: ClassVar[type[tuple[Any, ...]] | None] = None  # a typing.NamedTuple; every block defines it
     histories: ClassVar[dict[str, str]] = {}
+    # a vector block takes and gives every channel of a loop at once (its ports have the
+    # CHANNELS size: arrays); otherwise one channel (numbers), one copy per channel in a vector loop
+    vector: ClassVar[bool] = False
+    # {port name: unit} where the block's signal is not in the kind's unit (checked at wiring)
+    port_units: ClassVar[dict[str, str]] = {}
 
     @staticmethod
     def setup(params: Any, ctx: Context, /) -> Any:  # pragma: no cover - every block defines it
         raise NotImplementedError
+
+    @staticmethod
+    def channels(params: Any, /) -> int | None:
+        """A vector block's channel count as its parameters fix it (a 2x2 plant: 2), or None when
+        it takes the loop's (``Context.channels``); the composer checks it against the loop's."""
+        return None
+
+    @classmethod
+    def ports(cls) -> dict[str, tuple[tuple[Port, ...], tuple[Port, ...]]]:
+        """{function: (input ports, output ports)} of the functions this block defines, in the
+        shapes and units it takes them (:meth:`Port.for_block`, :attr:`port_units`)."""
+        def own(p: Port) -> Port:
+            p = p.for_block(cls.vector)
+            unit = cls.port_units.get(p.name)
+            return p if unit is None else Port(p.name, unit, p.shape)
+
+        out = {}
+        for fname in cls.functions():
+            ins, outs, _ = PORTS[cls.kind][fname]
+            outs_t = () if outs is None else (outs,) if isinstance(outs, Port) else outs
+            out[fname] = (tuple(own(p) for p in ins), tuple(own(p) for p in outs_t))
+        return out
 
     @classmethod
     def functions(cls) -> dict[str, Callable[..., Any]]:
