@@ -17,9 +17,9 @@ from typing import Annotated, Literal, NamedTuple
 import numpy as np
 from pydantic import BaseModel, Field, field_validator, model_validator
 
-from .blocks.user import UserBlockSpec
 from .model_base import STRICT_MODEL
 from .nominal import NominalSpec, Table4Nominal, im_weights, inverse_coefficients, zoh_state_space
+from .user_block import UserBlockSpec
 
 
 class _Frozen(BaseModel):

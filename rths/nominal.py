@@ -169,7 +169,7 @@ def _stored_expm(M):
     from importlib.metadata import version
     from pathlib import Path
 
-    from .blocks.kernels import CACHE_DIR
+    from .cache_folder import CACHE_DIR
 
     M = np.ascontiguousarray(M, dtype=np.float64)
     key = hashlib.sha256(b"".join([

@@ -7,9 +7,9 @@ from typing import Literal, NamedTuple
 
 from pydantic import BaseModel, Field, StrictBool, model_validator
 
-from .blocks.user import UserBlockSpec
 from .model_base import STRICT_MODEL
 from .silva2020 import Silva2020Params
+from .user_block import UserBlockSpec
 
 
 class _Frozen(BaseModel):

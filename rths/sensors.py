@@ -17,8 +17,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, Field, StrictBool
 
-from .blocks.user import UserBlockSpec
 from .model_base import STRICT_MODEL
+from .user_block import UserBlockSpec
 
 
 class BandLimitedNoise(BaseModel):

@@ -11,27 +11,10 @@ import hashlib
 import inspect
 from functools import lru_cache
 from pathlib import Path
-from typing import Literal
 
-from pydantic import BaseModel, Field
-
-from ..model_base import STRICT_MODEL
+from ..user_block import USER_BLOCK_TYPE, UserBlockSpec
 from .loader import ENTRY_POINT_GROUP, BlockRefError, load_block_module
 from .protocol import KINDS, Block, state_fields
-
-USER_BLOCK_TYPE = "block"
-
-
-class UserBlockSpec(BaseModel):
-    """A user's block, resolved (written by the config loader, read by the workers)."""
-
-    model_config = STRICT_MODEL
-    type: Literal["block"]
-    block: str = Field(description="the reference as written: FILE.py:CLASS or an entry-point name")
-    path: str = Field(description="the resolved Python file that defines the block")
-    cls: str = Field(description="the class name in that file")
-    sha256: str = Field(description="digest of the file (a changed block is recomputed)")
-    params: dict = Field(default_factory=dict, description="parameters, validated by the block's Params")
 
 
 def _digest(path: Path) -> str:
