@@ -140,7 +140,9 @@ def run(
         choose_engine(studies)
     _check_out(out, studies)
     pool = None
-    if jobs > 1 and executor in ("auto", "processes") and sum(s.kind != "identify" for s in studies) > 1:
+    from .study.kinds import KINDS
+
+    if jobs > 1 and executor in ("auto", "processes") and sum(KINDS[s.kind].runs_study for s in studies) > 1:
         from .run.executors import process_pool
 
         pool = process_pool(jobs)  # one pool for every study of the file: its start-up is paid once
@@ -151,6 +153,8 @@ def run(
         for study in studies:
             if study.deferred:  # its references to earlier studies can be read now
                 study = _load(config, set_, out, only=study.index, studies=study_, cuts=only_)[0]
+            # each kind executes through its registered object (rths.study.kinds); what is
+            # printed of it is the command line's: the fits, the tune's trials, or the runs' table
             if study.kind == "identify":
                 problems += _identify(study, out, quiet)
             elif study.kind == "tune":
@@ -190,8 +194,9 @@ MAX_FAILED_SHOWN = 50  # runs not ok printed one per line (a Monte Carlo study m
 
 def _run_one(study, out, jobs, quiet, exec_opts=None, data=None):
     from .results.tables import summarize
-    from .run.study import run_study
+    from .study.kinds import KINDS
 
+    run_study = KINDS[study.kind].execute  # the runs, and what the kind writes of them
     exec_opts = exec_opts or {}
     err = Console(stderr=True)
     out_console = wide_console()  # not a terminal: every column, never cut at 80
@@ -268,7 +273,7 @@ def _identify(study, out, quiet):
     """Run an identification study and print its fits; returns what did not end ok (a fit that
     is not usable: ``["NAME: order 4 unstable (not usable)"]``), printed last."""
     from .identification.results import USABLE
-    from .run.study import run_identify_study
+    from .study.kinds import KINDS
 
     console = wide_console()
     ident = study.config.identification
@@ -277,7 +282,7 @@ def _identify(study, out, quiet):
         Console(stderr=True).print(f"identifying {study.name}: {what}, fits of orders "
                                    f"{ident.orders}", markup=False, highlight=False)
     try:
-        fits, summary = run_identify_study(study, out)
+        fits, summary = KINDS["identify"].execute(study, out)
     except RthsError as exc:  # a measured file that cannot be read
         typer.echo(str(exc), err=True)
         raise typer.Exit(code=2) from None
@@ -376,50 +381,10 @@ def validate(config: ConfigArg, set_: SetOpt = None, study_: StudyOpt = None, on
 
 
 def _validate_one(config, study):
-    from .study.sweep import sweep_groups
+    from .study.kinds import KINDS
 
-    c = study.config
-    if study.kind == "identify":
-        ident = c.identification
-        test = (f"measured data {ident.data.path}" if ident.data is not None else
-                f"{ident.signal.f0_hz:g}-{ident.signal.f1_hz:g} Hz chirp, {ident.signal.duration_s:g} s, "
-                f"{ident.input} input")
-        typer.echo(f"{config}: identification study {c.study!r} is valid: {test}, orders {ident.orders}")
-        return
-    cases = []
-    if c.signals:
-        cases.append(f"{len(c.signals)} signals")
-    if c.vrths is not None:
-        cases.append(f"{len(c.vrths.records)} records x {len(c.vrths.scaling.values)} scalings")
-    if study.kind == "tune":
-        t = c.tune
-        typer.echo(f"{config}: tune study {c.study!r} is valid: {t.optimiser.trials} trials"
-                   + (" + the configured values" if t.baseline else "") + f" of {t.optimiser.name} "
-                   f"(seed {t.optimiser.seed}) over {', '.join(t.params)} of {t.controller}, "
-                   f"objective {t.objective.describe()}; each trial is the runs below")
-    elif study.kind == "sensitivity":
-        sv = c.sensitivity
-        typer.echo(f"{config}: sensitivity study {c.study!r}: Sobol indices of {sv.indicator} to "
-                   f"{len(sv.params)} parameters, {sv.samples} base samples x {len(sv.params) + 2} = "
-                   f"{sv.samples * (len(sv.params) + 2)} points per case and controller")
-    sweep = (" x sweep " + " x ".join("(" + ", ".join(keys) + f")[{len(rows)}]" for keys, rows in sweep_groups(c.sweep))
-             if c.sweep else "")
-    typer.echo(f"{config}: study {c.study!r} is valid: {len(study.runs)} runs "
-                  + ("(with placeholders for earlier studies' results) " if study.deferred else "")
-                  + f"(({' + '.join(cases)}) x {len(c.controllers)} controllers"
-                  + sweep
-                  + (f" x perturbation[{c.perturb.samples + int(c.perturb.include_nominal)}"
-                     + (" trials: the nominal + " + f"{c.perturb.samples} draws]" if c.perturb.include_nominal else "]")
-                     if c.perturb is not None else "")
-                  + f"), f_s = {c.sample_rate_hz:g} Hz, {c.substeps} RK4 sub-steps per tick")
-    if c.vrths is not None:
-        from .structures import build_structure
-
-        frame = build_structure(c.vrths.structure)
-        freqs = " / ".join(f"{f:.3f}" for f in frame.natural_frequencies_hz())
-        ratios = " / ".join(f"{100 * z:.2f}" for z in frame.damping_ratios())
-        typer.echo(f"vRTHS structure {frame.name!r}: {frame.n} floors, natural frequencies {freqs} Hz, "
-                      f"damping {ratios} %, integrator {c.vrths.integrator}")
+    for line in KINDS[study.kind].describe(study, str(config)):
+        typer.echo(line)
 
 
 @app.command()

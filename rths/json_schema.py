@@ -1,7 +1,7 @@
 """The JSON Schema of a config file, generated from the typed models (``rths schema``).
 
 One schema covers the three forms of a file: a tracking study (:class:`rths.study.schema.StudyConfig`),
-an identification study (:class:`rths.study.schema.IdentifyConfig`, ``kind: identify``) and a
+an identification study (:class:`rths.study.kinds.identify.IdentifyConfig`, ``kind: identify``) and a
 multi-study file (``description``, ``defaults``, ``studies: [...]``). It describes the file as a
 user writes it, which the models alone do not:
 
@@ -87,7 +87,10 @@ def config_schema() -> dict:
     from pydantic.json_schema import models_json_schema
 
     from .controllers import CONTROLLER_TYPES
-    from .study.schema import IdentifyConfig, SensitivityConfig, StudyConfig, TuneConfig
+    from .study.kinds.identify import IdentifyConfig
+    from .study.kinds.sensitivity import SensitivityConfig
+    from .study.kinds.tune import TuneConfig
+    from .study.schema import StudyConfig
 
     _, generated = models_json_schema([(StudyConfig, "validation"), (IdentifyConfig, "validation"),
                                        (TuneConfig, "validation"), (SensitivityConfig, "validation")])

@@ -122,6 +122,14 @@ def simulate_partition_reference(frame: ShearFrame, ag, fs: float, integrator: s
     return simulate_reference(frame, ag, fs, PlantParams(damper={"enabled": False}), integrator, 1, bound)
 
 
+def substructure_block(partitioned: bool):
+    """The numerical substructure's block of a vRTHS run: the shear frame, or the benchmark's
+    partitioned frame (``vrths.partition``)."""
+    from .blocks.builtin.substructures import ShearFrameBlock, Silva2020PartitionBlock
+
+    return Silva2020PartitionBlock if partitioned else ShearFrameBlock
+
+
 def prepare_vrths(frame: ShearFrame, ag, fs: float, controller: ControllerSpec = NoneController(type="none"),
                   plant: PlantParams = PlantParams(), substeps: int = 2, integrator: str = "cdm",
                   bound: float = 1.0, reference: ReferenceResult | None = None, sensors=(), partition=None):
@@ -140,7 +148,7 @@ def prepare_vrths(frame: ShearFrame, ag, fs: float, controller: ControllerSpec =
     if ag.ndim != 1 or len(ag) < 2 or not np.all(np.isfinite(ag)):
         raise ValueError("ag: expected a 1-D finite array of at least 2 samples")
     N = len(ag)
-    from .blocks.builtin.substructures import FrameParams, ShearFrameBlock, Silva2020PartitionBlock
+    from .blocks.builtin.substructures import FrameParams
     from .blocks.protocol import Context
     from .simulate import PreparedRun
 
@@ -148,7 +156,6 @@ def prepare_vrths(frame: ShearFrame, ag, fs: float, controller: ControllerSpec =
         if reference is None:
             reference = simulate_reference(frame, ag, fs, plant, integrator, substeps, bound)
         rec = frame_recursion(frame, fs, integrator, float(ag[0]))
-        block = ShearFrameBlock
     else:
         from .silva2020 import partition as split
 
@@ -161,7 +168,7 @@ def prepare_vrths(frame: ShearFrame, ag, fs: float, controller: ControllerSpec =
             partition = partition.of_specimen(plant.silva2020)
         ns, _ = split(frame, partition)
         rec = frame_recursion(ns, fs, integrator, float(ag[0]), ground_mass=frame.M)
-        block = Silva2020PartitionBlock
+    block = substructure_block(partition is not None)
     comp, params = compose(controller, plant, sensors, (block, FrameParams()))
     delay = 0 if partition is None else int(partition.force_delay_ticks)
     ctx = Context(float(fs), N, int(substeps), extra={"recursion": rec, "ag": ag, "bound": bound,

@@ -301,10 +301,10 @@ def test_the_stored_matrix_exponential_is_scipys_and_a_damaged_store_is_recomput
     what it reads must be scipy's bits, and a damaged file must never be read."""
     import scipy.linalg
 
-    import rths.blocks.kernels as kernels
+    import rths.cache_folder as cache_folder  # where the cache folder is chosen
     from rths.nominal import _stored_expm
 
-    monkeypatch.setattr(kernels, "CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(cache_folder, "CACHE_DIR", str(tmp_path))
     M = np.array([[-201.6, -9924.0, 1.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]]) / 1024.0
     want = scipy.linalg.expm(M)
     first = _stored_expm(M)
@@ -319,6 +319,6 @@ def test_the_stored_matrix_exponential_is_scipys_and_a_damaged_store_is_recomput
     assert np.array_equal(_stored_expm(M), want)
     stored.write_bytes(b"short")
     assert np.array_equal(_stored_expm(M), want)
-    monkeypatch.setattr(kernels, "CACHE_DIR", str(tmp_path / "a-file" / "below"))
+    monkeypatch.setattr(cache_folder, "CACHE_DIR", str(tmp_path / "a-file" / "below"))
     (tmp_path / "a-file").write_text("not a folder")
     assert np.array_equal(_stored_expm(M), want)  # nowhere to store: computed

@@ -90,6 +90,26 @@ def test_the_import_graph_has_no_cycle():
     assert cycles(import_graph()) == []
 
 
+def package_graph(edges):
+    """{package: {package it imports}}: rths.blocks.compose counts as rths.blocks; a top-level
+    module (rths.cli) is its own node."""
+    def package(m):
+        return ".".join(m.split(".")[:2])
+
+    out = {package(m): set() for m in edges}
+    for m, targets in edges.items():
+        out[package(m)] |= {package(t) for t in targets if package(t) != package(m)}
+    return out
+
+
+def test_the_packages_import_in_one_direction():
+    """No cycle between packages either: the layers (blocks < config models < results < ... <
+    study < commands) are a newcomer's map of who may use whom."""
+    graph = package_graph({m: ts for m, ts in import_graph().items() if "__pycache__" not in m})
+    assert cycles(graph) == []
+    assert "rths.study" not in graph["rths.results"] and "rths.blocks" not in graph["rths.controllers"]
+
+
 def test_the_cycle_finder_finds_one():
     assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
     assert cycles({"a": {"b"}, "b": set()}) == []

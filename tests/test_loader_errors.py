@@ -120,7 +120,7 @@ def test_a_sweep_range_between_the_float_limits_has_its_three_values(tmp_path):
         sweep:
           controllers.none.x: {{start: 1.0e308, stop: -1.0e308, step: -1.0e308}}
         """)
-    from rths.study.sweep import expand_values
+    from rths.sweep import expand_values
 
     assert expand_values("k", {"start": 1e308, "stop": -1e308, "step": -1e308}) == [1e308, 0.0, -1e308]
     assert f"{cfg}:5: controllers.none.x" in " ".join(issues_of(cfg))  # swept values: at the sweep's line
@@ -444,8 +444,8 @@ def test_unknown_keys_of_a_user_block_say_did_you_mean(tmp_path):
 
 
 def test_unknown_keys_of_the_measured_data_settings_say_did_you_mean(tmp_path):
+    from rths.commands.measured_settings import load_settings
     from rths.measured.evaluate import EvaluateConfig
-    from rths.measured.settings import load_settings
 
     cfg = write(tmp_path, "controler: lab\nindicators: {profile: [seed]}\n")
     with pytest.raises(ConfigError) as exc:

@@ -9,7 +9,7 @@ from helpers import invoke
 
 from rths.bundled import example_path
 from rths.study import load_studies
-from rths.study.sweep import SweepError, expand_values, sweep_groups, sweep_points
+from rths.sweep import SweepError, expand_values, sweep_groups, sweep_points
 
 PIPELINE = """\
 defaults:

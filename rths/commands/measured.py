@@ -1,7 +1,7 @@
 """``rths evaluate``, ``rths replay``, ``rths fit-damper``: commands on a lab's measured files.
 
 Thin: each command gathers its flags into the dotted keys of its config
-(:mod:`rths.measured.settings`), calls one worker of :mod:`rths.measured` and prints a table.
+(:mod:`rths.commands.measured_settings`), calls one worker of :mod:`rths.measured` and prints a table.
 Bad input (a config, a flag, a file) is reported as ``FILE:LINE: ...`` with exit code 2.
 """
 
@@ -61,7 +61,7 @@ def _fail(issues: Iterable[tuple[str | None, str]]) -> NoReturn:
 
 
 def _load(model, config, flags, sets):
-    from ..measured.settings import load_settings
+    from .measured_settings import load_settings
 
     try:
         return load_settings(model, config, flags, sets or [])

@@ -23,13 +23,16 @@ def _ci(rec):
 
 
 def tune_one(study, out: Path, jobs: int = 1, quiet: bool = False, fresh: bool = False):
-    """Run or resume one tune study and print its result (the worker is :func:`run_tune`); returns
+    """Run or resume one tune study and print its result (the worker is :func:`rths.robust.tune.run_tune`); returns
     what did not end ok (no trial with a finite objective, or a best trial with runs not ok: the
     parameters it selects fail runs), also said in the last line, else None."""
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from ..robust.tune import run_tune
+    from ..study.kinds import KINDS
+
+    def run_tune(study, out, jobs, progress, fresh):
+        return KINDS["tune"].execute(study, out, jobs, progress, fresh=fresh)
 
     tune = study.config.tune
     from .output import console as wide_console

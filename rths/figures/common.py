@@ -93,7 +93,7 @@ def axis_columns(table, config=None) -> list[str]:
         return [c for c in cols[:cols.index("n_runs")] if c != "controller"]
     if config is not None:
         try:
-            from ..study.sweep import sweep_groups
+            from ..sweep import sweep_groups
 
             return [k for keys, _ in sweep_groups(config.get("sweep") or {}) for k in keys if k in cols]
         except Exception:  # noqa: BLE001 - an unreadable sweep: fall back to the column names

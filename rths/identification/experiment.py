@@ -120,10 +120,10 @@ def identify(settings: IdentificationSettings, fs: float, plant: PlantParams = P
     """Run the whole offline procedure; returns (data, fits, frf, summary dict).
 
     With ``settings.data`` the test is a measured file (relative paths from ``base_dir``) and the
-    plant is not simulated (:func:`rths.measured.identify.identify_measured`).
+    plant is not simulated (:func:`rths.identification.measured.identify_measured`).
     """
     if settings.data is not None:
-        from ..measured.identify import identify_measured
+        from .measured import identify_measured
 
         return identify_measured(settings, base_dir)
     data = run_identification_test(settings.signal, fs, plant, substeps, settings.input)

@@ -9,6 +9,7 @@ import numpy as np
 from scipy import signal as sps
 from scipy.optimize import least_squares
 
+from ..measured.frf import fit_pct, frequency_response
 from ..nominal import inverse_coefficients
 
 
@@ -16,22 +17,6 @@ def simulate_model(num, den, u, fs):
     """Response of G = num/den to the sampled input ``u``, discretised with ZOH at ``fs``."""
     nd, dd, _ = sps.cont2discrete((np.atleast_1d(num), np.asarray(den)), 1.0 / fs, method="zoh")
     return sps.lfilter(np.ravel(nd), dd, u)
-
-
-def fit_pct(y, y_hat):
-    """100 (1 - ||y - y_hat|| / ||y - mean(y)||), the NRMSE fit of MATLAB's compare/tfest."""
-    return float(100.0 * (1.0 - np.linalg.norm(y - y_hat) / np.linalg.norm(y - np.mean(y))))
-
-
-def frequency_response(u, y, fs, nperseg=8192):
-    """H(f) = P_uy / P_uu (Welch cross/auto spectra) and the coherence."""
-    nper = min(nperseg, len(u))
-    f, Puu = sps.welch(u, fs, nperseg=nper)
-    _, Puy = sps.csd(u, y, fs, nperseg=nper)
-    _, coh = sps.coherence(u, y, fs, nperseg=nper)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        H = Puy / Puu
-    return f, H, coh
 
 
 def fit_frf_allpole(f, H, order, band):

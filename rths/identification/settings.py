@@ -62,7 +62,7 @@ class IdentificationSettings(_Frozen):
     kfadc: KfAdcSettings = KfAdcSettings()
     data: MeasuredInput | None = Field(
         None, description="identify from a measured file (command in, measured displacement out) instead of "
-                          "the simulated plant; signal and input are then unused (rths.measured.identify)")
+                          "the simulated plant; signal and input are then unused (rths.identification.measured)")
 
     @model_validator(mode="after")
     def _band(self):

@@ -117,8 +117,8 @@ def evaluate_files(files, cfg: EvaluateConfig, out_dir="results", source="comman
     """Evaluate every file, write ``DIR/<study>/``; returns the indicator table (pandas)."""
     from .. import __version__
     from ..results.io import atomic_write_bytes, atomic_write_parquet
+    from ..results.store import run_id_of, run_identity
     from ..results.tables import results_table, write_tables
-    from ..study.expand import run_id_of, run_identity
 
     if not files:
         raise InputFileError("FILE", "no files given")

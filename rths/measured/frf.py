@@ -96,3 +96,21 @@ def frf_relative_error_pct(H_model, H, f, coh, band=None, min_coherence=MIN_COHE
     if not sel.any():
         return float("nan")
     return float(100.0 * np.sqrt(np.mean(np.abs(H_model[sel] - H[sel]) ** 2 / np.abs(H[sel]) ** 2)))
+
+
+def fit_pct(y, y_hat):
+    """100 (1 - ||y - y_hat|| / ||y - mean(y)||), the NRMSE fit of MATLAB's compare/tfest."""
+    return float(100.0 * (1.0 - np.linalg.norm(y - y_hat) / np.linalg.norm(y - np.mean(y))))
+
+
+def frequency_response(u, y, fs, nperseg=8192):
+    """H(f) = P_uy / P_uu (Welch cross/auto spectra) and the coherence."""
+    from scipy import signal as sps
+
+    nper = min(nperseg, len(u))
+    f, Puu = sps.welch(u, fs, nperseg=nper)
+    _, Puy = sps.csd(u, y, fs, nperseg=nper)
+    _, coh = sps.coherence(u, y, fs, nperseg=nper)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        H = Puy / Puu
+    return f, H, coh

@@ -89,8 +89,7 @@ def default_substeps(fs, max_step_s=MAX_SUBSTEP_S):
 
 def validate_record(rec: MeasuredRecord, cfg: ReplayConfig, substeps: int):
     """(metrics row, replay result, (f, H, H_model, coh))."""
-    from ..identification import fit_pct, frequency_response
-    from .frf import excited_coherence, frf_relative_error_pct, segment_length, xcorr_delay
+    from .frf import excited_coherence, fit_pct, frequency_response, frf_relative_error_pct, segment_length, xcorr_delay
 
     u, y = rec.signals["command"], rec.signals["measured"]
     res = replay(cfg.plant, u, rec.fs, substeps)

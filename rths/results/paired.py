@@ -39,7 +39,7 @@ import numpy as np
 import pandas as pd
 
 from ..status import RunStatus
-from ..study.sweep import NOT_CONFIG_KEYS, SEED_KEY, TRIAL_KEY
+from ..sweep import NOT_CONFIG_KEYS, SEED_KEY, TRIAL_KEY
 from .layout import PAIRED_FILE
 
 DEFAULT_QUANTILES = (0.5, 0.9, 0.95)
@@ -142,7 +142,7 @@ def _arm_labels(df, ctrl_axes):
     return labels if ctrl_axes else list(df["controller"])
 
 
-NOMINAL_TRIAL = 0  # perturb.include_nominal: trial 0 is the configured plant (rths.study.sweep)
+NOMINAL_TRIAL = 0  # perturb.include_nominal: trial 0 is the configured plant (rths.sweep)
 TRIALS_COLUMN = "trials"  # which samples a row summarises: "draws" (the random draws) or "nominal"
 
 

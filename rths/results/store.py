@@ -122,3 +122,19 @@ def reuse_verdict(rec, run: dict, code: dict, path_exists: bool):
     if rec["result"]["status"] in FAILED_STATUSES:  # a run that raised runs again
         return RETRY_ERROR
     return None
+
+
+def run_identity(study: str, case: str, controller: str, point: dict) -> dict:
+    """What a configured run is: its study, case (signal or vRTHS case) and controller names
+    and the values of the sweep axes that apply to it. Two runs are the same configured run
+    exactly when these are equal; what they compute is their ``params``."""
+    return {"study": study, "case": case, "controller": controller, "point": point}
+
+
+def run_id_of(identity: dict) -> str:
+    """Stable id of a configured run: a hash of its :func:`run_identity`.
+
+    Changing a parameter (a gain, a plant constant) keeps the id; the stored run is then stale
+    and recomputed (see :mod:`this module`). Editing one controller never touches another's ids.
+    """
+    return digest(identity)

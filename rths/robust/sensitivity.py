@@ -37,11 +37,11 @@ def sensitivity_table(df, config):
     the other sweep axes (a pandas frame, one row per parameter)."""
     import pandas as pd
 
-    from ..study.schema import _dotted_value
+    from ..dotted import dotted_value
 
     spec = config.sensitivity
     keys = list(spec.params)
-    problem = _problem(spec, {k: _dotted_value(config, k) for k in keys})
+    problem = _problem(spec, {k: dotted_value(config, k) for k in keys})
     other = [a for a in config.axes if a not in keys and a in df.columns]
     frame = df.reset_index(drop=True)
     by = ["controller", "signal", *other]

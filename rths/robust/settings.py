@@ -161,3 +161,14 @@ class SensitivitySpec(BaseModel):
         if self.samples & (self.samples - 1):
             raise ValueError(f"samples: expected a power of 2 (Sobol sequence), found {self.samples}")
         return self
+
+
+def tuned_axes(tune) -> dict:
+    """``{param: dotted key}`` of a tune: ``kp -> controllers.proposed.kp``."""
+    return {name: f"controllers.{tune.controller}.{name}" for name in tune.params}
+
+
+def configured_values(config) -> dict:
+    """The tuned parameters' values as configured (the baseline a tune is compared with)."""
+    spec = config.controllers[config.tune.controller]
+    return {name: getattr(spec, name) for name in config.tune.params}

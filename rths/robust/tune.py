@@ -39,7 +39,7 @@ from ..results.io import atomic_write_bytes, atomic_write_parquet
 from ..results.layout import BEST_FILE, SELECTION_FILE, TRIALS_FILE, TRIALS_FOLDER
 from ..results.paired import bootstrap_ci, bootstrap_rng, resample_indices, statistic
 from ..status import RunStatus
-from .expand import configured_values, trial_study, tuned_axes
+from .settings import configured_values, tuned_axes
 
 TRIAL_FORMAT = "rths-trial/1"
 BASELINE = -1  # the trial number of the configured values
@@ -133,8 +133,11 @@ def _trial_file(root, number):
     return root / TRIALS_FOLDER / ("baseline.json" if number == BASELINE else f"{number:06d}.json")
 
 
-def run_tune(study, out_dir="results", jobs: int = 1, progress=None, fresh: bool = False) -> TuneOutcome:
-    """Run (or resume) the tune ``study``; write its folder and return the outcome.
+def run_tune(study, out_dir="results", jobs: int = 1, progress=None, fresh: bool = False, *,
+             trial_study) -> TuneOutcome:
+    """Run (or resume) the tune ``study``; write its folder and return the outcome. ``trial_study(study,
+    values)``: the plain study of one trial (:func:`rths.study.kinds.tune.trial_study`; raises
+    ConfigError for values the controller rejects).
 
     ``progress(kind, info)`` is called with ``("trial", {number, total, params})`` when a trial
     starts, ``("runs", {done, total})`` as its runs finish and ``("done", record)`` at its end.

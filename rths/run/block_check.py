@@ -4,30 +4,44 @@ would be, and each of the user blocks' per-tick functions is compiled on the typ
 it (:func:`rths.blocks.check.check_composition`). Compositions of built-in blocks only are not
 compiled (the test suite compiles every one of them)."""
 
-def _block_ref(spec):
-    """(file, class, digest) of a resolved user block spec, else None."""
-    if isinstance(spec, dict) and spec.get("type") == "block" and "path" in spec:
-        return ("block", spec["path"], spec.get("cls"), spec.get("sha256"))
-    return None
+import functools
 
 
 def composition_key(params: dict):
-    """What decides a run's composition of blocks, from its resolved parameters (equal keys: the
-    same blocks in the same roles; a tuple of strings, booleans and None), and whether it holds a
-    user's block."""
-    plant = params.get("plant") or {}
-    noise = plant.get("sensor_noise") or {}
-    noisy = bool(noise.get("displacement_rms_m") or noise.get("force_rms_n"))  # SensorNoise.active
-    ctrl = params.get("controller") or {}
-    sensors = []
-    for s in params.get("sensors") or ():
-        sensors.append(_block_ref(s) or (s.get("type"), bool(s.get("enabled", True))) if isinstance(s, dict) else s)
-    vrths = params.get("vrths")
-    parts = (_block_ref(plant.get("block")) or ("model", plant.get("model")), noisy,
-             _block_ref(ctrl) or ("type", ctrl.get("type")), tuple(sensors),
-             None if vrths is None else ("partition" if vrths.get("partition") is not None else "frame"))
-    user = any(isinstance(p, tuple) and p[0] == "block" for p in (parts[0], parts[2], *sensors))
-    return parts, user
+    """The blocks of a run's composition (:meth:`rths.blocks.compose.Composition.key`: equal keys,
+    the same blocks in the same roles), from its resolved parameters by the composer the run
+    itself uses (:func:`rths.simulate.compose`), and whether one of them is a user's block."""
+    import json
+
+    parts = {name: params.get(name) for name in ("plant", "controller", "sensors")}
+    parts["partitioned"] = None if params.get("vrths") is None else params["vrths"].get("partition") is not None
+    return _composition_key(json.dumps(parts, sort_keys=True))
+
+
+@functools.lru_cache(maxsize=256)
+def _composition_key(parts_json: str):
+    # a study's runs share a few compositions: each is composed once
+    import json
+
+    from ..controllers import ControllerSpec
+    from ..plant import PlantParams
+    from ..sensors import SensorSpec
+    from ..simulate import compose
+    from ..vrths import substructure_block
+    from .execute import _adapter
+
+    parts = json.loads(parts_json)
+    try:
+        plant = PlantParams.model_validate(parts["plant"] or {})
+        controller = _adapter(ControllerSpec).validate_python(parts["controller"])
+        sensors = [_adapter(SensorSpec).validate_python(s) for s in parts["sensors"] or ()]
+        partitioned = parts["partitioned"]
+        sub = None if partitioned is None else (substructure_block(partitioned), None)
+        comp, _ = compose(controller, plant, sensors, sub)
+    except Exception:  # noqa: BLE001 - a run that cannot be composed (an earlier study's placeholder):
+        return ("not composed", parts_json), True  # checked as its own composition, where its error shows
+    user = any(not block.__module__.startswith("rths.") for _, block in comp.roles())
+    return comp.key(), user
 
 
 def check_study_blocks(study) -> list:

@@ -20,28 +20,11 @@ from typing import Any
 
 import pandas as pd
 
-from .. import __version__
 from ..results.io import atomic_write_bytes
 from ..results.layout import HISTORIES_FOLDER, RUNS_FOLDER, SELECTION_FILE
-from ..results.tables import library_versions, results_table, select_point, write_tables
+from ..results.tables import results_table, select_point, write_tables
 from ..status import CAPACITY_STATUSES, DIVERGED_STATUSES, FAILED_STATUSES
 from .executors import run_dask, run_processes, run_serial
-
-
-def run_identify_study(study, out_dir="results"):
-    """Run an identification study; writes DIR/<study>/ and returns (fits, summary)."""
-    from ..identification.experiment import identify
-    from ..identification.results import write_identification
-
-    cfg = study.config
-    root = Path(out_dir) / study.name
-    root.mkdir(parents=True, exist_ok=True)
-    data, fits, frf, summary = identify(cfg.identification, cfg.sample_rate_hz, cfg.plant, cfg.substeps, study.base_dir)
-    provenance = {"config": cfg.model_dump(mode="json"), "source": study.source, "version": __version__,
-                  "libraries": library_versions()}
-    write_identification(root, data, fits, frf, summary, provenance)
-    return fits, summary
-
 
 NAME_FIELDS = ("run_id", "study", "signal", "controller", "record")
 
@@ -88,6 +71,7 @@ class RunCounts:
 class StudyOutcome:
     table: pd.DataFrame
     counts: RunCounts
+    metadata: dict[bytes, bytes] = field(default_factory=dict)  # the indicator table's (provenance)
 
 
 def check_output_root(out_dir) -> Path:
@@ -153,11 +137,7 @@ def run_study(study, out_dir="results", jobs: int = 1, progress=None, executor: 
         from ..results.paired import write_paired
 
         write_paired(root, df, study.config, table.schema.metadata)
-    if study.kind == "sensitivity":
-        from ..robust.sensitivity import write_sensitivity
-
-        write_sensitivity(root, df, study.config, table.schema.metadata)
-    return StudyOutcome(df, counts)
+    return StudyOutcome(df, counts, table.schema.metadata)
 
 
 def compute_runs(study, root, jobs: int = 1, progress=None, executor: str = "auto", scheduler=None,

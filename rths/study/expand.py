@@ -10,12 +10,13 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from ..errors import ConfigError
+from ..results.store import run_id_of, run_identity
 from ..signals import CsvSignal, ReferenceResponseSignal, read_displacement_csv, resolve
+from ..sweep import NOT_CONFIG_KEYS, SEED_KEY, group_points
 from .locations import _line_of, _validation_issues, _where
 from .raw import DottedKeyError, _fill_controller_types, path_of, set_dotted
 from .refs import _resolve_identified
 from .schema import StudyConfig
-from .sweep import NOT_CONFIG_KEYS, SEED_KEY, group_points
 from .user_blocks import _resolve_blocks
 
 MAX_RUNS = 1_000_000
@@ -34,24 +35,6 @@ def _file_digest(path: Path, cache: dict):
     if path not in cache:
         cache[path] = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
     return cache[path]
-
-
-def run_identity(study: str, case: str, controller: str, point: dict) -> dict:
-    """What a configured run is: its study, case (signal or vRTHS case) and controller names
-    and the values of the sweep axes that apply to it. Two runs are the same configured run
-    exactly when these are equal; what they compute is their ``params``."""
-    return {"study": study, "case": case, "controller": controller, "point": point}
-
-
-def run_id_of(identity: dict) -> str:
-    """Stable id of a configured run: a hash of its :func:`run_identity`.
-
-    Changing a parameter (a gain, a plant constant) keeps the id; the stored run is then stale
-    and recomputed (see :mod:`rths.results.store`). Editing one controller never touches another's ids.
-    """
-    from ..results.store import digest
-
-    return digest(identity)
 
 
 def _axis_applies(key: str, signal: str, controller: str) -> bool:
@@ -185,26 +168,6 @@ def _case_issues(cfg, case_name, duration, path, lines, source):
     return issues
 
 
-def identify_issues(cfg, lines, source):
-    """The simulated tests of an identification study (its chirp and its delay test), checked for
-    their length in ticks as a run's is (``sample_rate_hz: 1e308`` would ask for inf samples)."""
-    if cfg.identification.data is not None:  # measured: nothing is simulated
-        return []
-    issues = []
-    for name in ("signal", "delay_test"):
-        path = ("identification", name)
-        duration = getattr(cfg.identification, name).duration_s
-        n = duration * cfg.sample_rate_hz
-        line = lines.get(path) or lines.get(("sample_rate_hz",)) or _line_of(lines, path)  # the test's, else the rate's
-        where = f"{_where(source, line)}: {'.'.join(path)}"
-        if not n <= MAX_TICKS:  # inf too
-            issues.append((where, f"{duration:g} s at {cfg.sample_rate_hz:g} Hz is {n:.3g} ticks; expected at most "
-                                  f"{MAX_TICKS} (shorten duration_s or lower sample_rate_hz)"))
-        elif n < 2:
-            issues.append((where, f"{duration:g} s at {cfg.sample_rate_hz:g} Hz is fewer than 2 ticks"))
-    return issues
-
-
 def _axis_line(lines, key):
     """The line of a sweep, zip or perturbation key (``key`` as the file writes it)."""
     for path in lines:
@@ -261,7 +224,8 @@ def expand_runs(config: StudyConfig, raw: dict, lines: dict, source: str, base_d
             try:
                 cfg = StudyConfig.model_validate(raw_c)
             except ValidationError as exc:
-                issues += _validation_issues(exc, raw_c, point_lines, source, prefix=f"[sweep {label}] ")
+                issues += _validation_issues(exc, raw_c, point_lines, source, prefix=f"[sweep {label}] ",
+                                             model=StudyConfig)
                 continue
         else:
             cfg = config

@@ -11,7 +11,6 @@ from pydantic import ValidationError
 
 from ..errors import ConfigError, RthsError
 from .checks import _check_signal_files, _check_sweep_targets
-from .expand import expand_runs, identify_issues
 from .locations import (
     INTERNAL_ERROR,
     _issue_order,
@@ -23,7 +22,7 @@ from .locations import (
 )
 from .raw import _deep_merge, _fill_controller_types, _set_override
 from .refs import _RefContext, _resolve_identified
-from .schema import KINDS, RUN_KINDS, Study, plain_raw
+from .schema import Study
 from .select import apply_cut, parse_items, select_entries, study_reads
 from .user_blocks import _resolve_blocks
 from .yamlio import decode_config, load_with_lines
@@ -179,13 +178,16 @@ def _load_studies(path, overrides, out_dir, only, studies, cuts, notes, verb):
 
 def _load_one(raw, lines, source, base_dir, out_dir, earlier, entries, issues=()):
     issues = list(issues)  # found before: the command line's cuts of this study
+    from .kinds import KINDS
+
     kind = raw.get("kind", "tracking")
     if not isinstance(kind, str) or kind not in KINDS:
         where = _where(source, _line_of(lines, ("kind",)))
         raise ConfigError(issues + [(f"{where}: kind", f"expected one of {', '.join(KINDS)}, found {kind!r}")])
     refs = _RefContext(out_dir, earlier, entries)
     checked = raw
-    if kind in RUN_KINDS:
+    study_kind = KINDS[kind]
+    if study_kind.runs_study:
         _fill_controller_types(raw)
         issues += _check_sweep_targets(raw, lines, source)
         issues += _check_signal_files(raw, lines, source, base_dir)
@@ -193,21 +195,14 @@ def _load_one(raw, lines, source, base_dir, out_dir, earlier, entries, issues=()
         checked = copy.deepcopy(raw)
         issues += _resolve_blocks(checked, lines, source, base_dir)
     try:
-        config = KINDS[kind].model_validate(checked)
+        config = study_kind.Config.model_validate(checked)
     except ValidationError as exc:
-        issues += _validation_issues(exc, checked, lines, source)
-    if kind == "identify" and not issues:
-        issues += identify_issues(config, lines, source)
+        issues += _validation_issues(exc, checked, lines, source, model=study_kind.Config)
+    if not issues:
+        issues += study_kind.check(config, lines, source)
     if issues:
         raise ConfigError(sorted(issues, key=_issue_order))
-    if kind == "tune":
-        from ..robust.expand import tune_trial_runs
-
-        runs = tune_trial_runs(config, raw, lines, source, base_dir, refs)  # the configured values' runs
-    elif kind in RUN_KINDS:
-        runs = expand_runs(config, plain_raw(raw), lines, source, base_dir, refs)
-    else:
-        runs = []
+    runs = study_kind.expand(config, raw, lines, source, base_dir, refs)
     study = Study(config, raw, source, base_dir, runs)
     study.deferred = refs.deferred
     study.lines = lines

@@ -190,16 +190,10 @@ def keys_at(model, loc) -> set:
         return set()
 
 
-def _model_named(title):
-    """The study model a ValidationError's title names (``StudyConfig``), or None."""
-    from .schema import KINDS, StudyConfig
-
-    return next((m for m in (*KINDS.values(), StudyConfig) if m.__name__ == title), None)
-
-
 def _validation_issues(exc: ValidationError, raw, lines, source, prefix="", model=None):
+    """The located issues of ``exc``; ``model``: the model that was validated (its keys are what
+    an unknown key's ``did you mean`` suggests)."""
     issues = []
-    model = model if model is not None else _model_named(exc.title)
     for err in exc.errors():
         path = _clean_path(raw, err["loc"])
         msg = _format_error(err, model)

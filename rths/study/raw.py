@@ -6,7 +6,7 @@ import copy
 import re
 
 from ..controllers import CONTROLLER_TYPES
-from .dotted import _INDEX, DottedKeyError, _list_index
+from ..dotted import _INDEX, DottedKeyError, _list_index
 from .locations import _where, set_line
 
 

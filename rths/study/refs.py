@@ -7,8 +7,8 @@ from ..errors import InputFileError
 from ..identification.results import load_identified_nominal, load_identified_scalar, load_identified_vector
 from ..results.layout import BEST_FILE, SELECTION_FILE
 from ..signals import resolve
+from ..sweep import SweepError, sweep_groups
 from .locations import _line_of, _where, did_you_mean
-from .sweep import SweepError, sweep_groups
 
 IDENTIFIED_VECTORS = {"kf": "x0_kf", "ls": "x0_ls"}
 

@@ -13,18 +13,17 @@ from typing import Annotated, Any, Literal, Optional
 from pydantic import BaseModel, Discriminator, Field, Tag, field_validator, model_validator
 
 from ..controllers import ControllerSpec
+from ..dotted import DottedKeyError, _list_index, dotted_value
 from ..ground_motions import RecordSpec
-from ..identification.settings import IdentificationSettings
 from ..indicators import IndicatorSettings
 from ..model_base import STRICT_MODEL
 from ..plant import PlantParams
-from ..robust.settings import INDICATOR_PATTERN, SensitivitySpec, TuneSpec
+from ..robust.settings import INDICATOR_PATTERN
 from ..sensors import SensorSpec
 from ..signals import SignalSpec
 from ..silva2020 import PartitionSpec
 from ..structures import StructureSpec
-from .dotted import DottedKeyError, _list_index
-from .sweep import SweepError, perturbation_group, sweep_groups
+from ..sweep import SweepError, perturbation_group, sweep_groups
 
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
 
@@ -60,7 +59,6 @@ class Distribution(BaseModel):
     def problem(self, base):
         """Why the draws around the configured value ``base`` cannot be made in finite numbers
         (a range or spread beyond the floats: 1e308 * (1 + rel)), or None."""
-        import math
 
         if self.dist == "normal":
             centre = self.mean if self.mean is not None else base
@@ -159,7 +157,7 @@ class _RunStudy(BaseModel):
     plant: PlantParams = PlantParams()
     indicators: IndicatorSettings = IndicatorSettings()
     controllers: dict[str, ControllerSpec] = Field(min_length=1)
-    sweep: dict[str, Any] = Field(default_factory=dict, description="dotted key -> values (rths.study.sweep)")
+    sweep: dict[str, Any] = Field(default_factory=dict, description="dotted key -> values (rths.sweep)")
     save_histories: Any = Field(
         False, description="true: every run's time histories; a list: only the runs of these signals "
                            "or vRTHS cases (e.g. dis1, el_centro@0.4g, or a record name for all its scalings)"
@@ -204,7 +202,7 @@ class _RunStudy(BaseModel):
         """The sweep groups, plus the perturbation's draws as one more group."""
         groups = sweep_groups(self.sweep)
         if self.perturb is not None:
-            base = {k: _dotted_value(self, k) for k in self.perturb.params}
+            base = {k: dotted_value(self, k) for k in self.perturb.params}
             groups.append(perturbation_group(self.perturb, base, self.seed))
         return groups
 
@@ -216,7 +214,7 @@ class _RunStudy(BaseModel):
                     raise ValueError(f"perturb.params.{key}: cannot perturb {key.split('.')[0]!r}")
                 if _dotted_problem(self, key):
                     raise ValueError(f"perturb.params.{key}: {_dotted_problem(self, key)}")
-                value = _dotted_value(self, key)
+                value = dotted_value(self, key)
                 if not isinstance(value, (int, float)) or isinstance(value, bool):
                     raise ValueError(f"perturb.params.{key}: expected a numeric parameter, found {value!r}")
                 problem = self.perturb.params[key].problem(value) if abs(value) <= sys.float_info.max \
@@ -233,25 +231,6 @@ class _RunStudy(BaseModel):
             if self.select.controller is not None and self.select.controller not in self.controllers:
                 raise ValueError(f"select.controller: no controller named {self.select.controller!r}")
         return self
-
-
-def _dotted_value(model, key):
-    """The value at a dotted key of a validated config (attributes and mapping entries)."""
-    node = model
-    for part in key.split("."):
-        if isinstance(node, (list, tuple)):  # a list element: sensors.0.displacement_power
-            if not (part.isascii() and part.isdigit() and int(part) < len(node)):
-                return None
-            node = node[int(part)]
-        elif isinstance(node, dict):
-            if part not in node:
-                return None
-            node = node[part]
-        else:
-            if not hasattr(node, part):
-                return None
-            node = getattr(node, part)
-    return node
 
 
 def _dotted_problem(model, key):
@@ -428,115 +407,6 @@ class StudyConfig(_RunStudy):
                              f"run's physical specimen (plant.silva2020); the plant is model {self.plant.model!r}: "
                              f"expected plant.model silva2020, or specimen: nominal")
         return self
-
-
-class IdentifyConfig(BaseModel):
-    """An identification study (``kind: identify``): model-spec 5, the paper's Sec. 3.2 and 4.2."""
-
-    model_config = STRICT_MODEL
-
-    study: str = Field(pattern=NAME_PATTERN)
-    kind: Literal["identify"]
-    description: str = ""
-    sample_rate_hz: float = Field(1024.0, gt=0)
-    substeps: int = Field(2, ge=1, le=4096)
-    plant: PlantParams = PlantParams()
-    identification: IdentificationSettings = IdentificationSettings()
-
-    @property
-    def sweep(self):
-        return {}
-
-    @property
-    def axes(self):
-        return []
-
-
-class TuneConfig(StudyConfig):
-    """A robust calibration (``kind: tune``): the study's cases, plant samples and noise seeds
-    are the set each trial's parameters are judged on (:mod:`rths.robust.tune`)."""
-
-    kind: Literal["tune"]  # type: ignore[assignment]  # pydantic: each subclass its own discriminator tag
-    tune: TuneSpec
-
-    @model_validator(mode="after")
-    def _tuned_fields(self):
-        t = self.tune
-        if t.controller not in self.controllers:
-            raise ValueError(f"tune.controller: no controller named {t.controller!r} "
-                             f"(have: {', '.join(self.controllers)})")
-        spec = self.controllers[t.controller]
-        fields = [f for f in type(spec).model_fields if f not in ("type",)]
-        for name in t.params:
-            if name not in fields:
-                raise ValueError(f"tune.params.{name}: not a parameter of controller {t.controller!r} "
-                                 f"(type {getattr(spec, 'type', '?')}; has {', '.join(fields)})")
-            key = f"controllers.{t.controller}.{name}"
-            if key in self.axes:
-                raise ValueError(f"tune.params.{name}: {key} is also a sweep or perturbation axis")
-        if self.select is not None:
-            raise ValueError("select: a tune study writes its own selection (best.json, selection.json)")
-        return self
-
-
-class SensitivityConfig(StudyConfig):
-    """A global sensitivity study (``kind: sensitivity``): Sobol indices of an indicator to the
-    uncertain parameters, sampled by SALib (:mod:`rths.robust.sensitivity`)."""
-
-    kind: Literal["sensitivity"]  # type: ignore[assignment]  # pydantic: each subclass its own discriminator tag
-    sensitivity: SensitivitySpec
-
-    @model_validator(mode="after")
-    def _sampled_keys(self):
-        if self.perturb is not None:
-            raise ValueError("perturb: a sensitivity study samples its parameters itself (sensitivity.params)")
-        if self.select is not None:
-            raise ValueError("select: not for a sensitivity study")
-        for key in self.sensitivity.params:
-            value = _dotted_value(self, key)
-            if key.split(".")[0] in ("study", "sweep", "perturb", "seed", "select", "comparison", "sensitivity"):
-                raise ValueError(f"sensitivity.params.{key}: cannot sample {key.split('.')[0]!r}")
-            if _dotted_problem(self, key):
-                raise ValueError(f"sensitivity.params.{key}: {_dotted_problem(self, key)}")
-            if not isinstance(value, (int, float)) or isinstance(value, bool):
-                raise ValueError(f"sensitivity.params.{key}: expected a numeric parameter, found {value!r}")
-            if not abs(value) <= sys.float_info.max:
-                raise ValueError(f"sensitivity.params.{key}: expected a value within the floats, found {value!r:.30}")
-            lo, hi = self.sensitivity.params[key].bounds(float(value))
-            if not (math.isfinite(lo) and math.isfinite(hi) and math.isfinite(hi - lo) and lo < hi):
-                around = f" (rel {self.sensitivity.params[key].rel:g} of the configured {value:g})" \
-                    if self.sensitivity.params[key].rel is not None else ""
-                raise ValueError(f"sensitivity.params.{key}: the range {lo:g} .. {hi:g}{around} is "
-                                 f"{'empty' if lo == hi else 'beyond the floats'}; expected finite low < high "
-                                 f"(a parameter configured as 0 needs low and high)")
-            if key in [k for keys, _ in sweep_groups(self.sweep) for k in keys]:
-                raise ValueError(f"sensitivity.params.{key}: also a sweep axis")
-        return self
-
-    def groups(self):
-        """The sweep's groups and the Saltelli sample, as one zip group of the sampled keys."""
-        from ..robust.sampling import saltelli_group
-
-        base = {k: _dotted_value(self, k) for k in self.sensitivity.params}
-        return [*sweep_groups(self.sweep), saltelli_group(self.sensitivity, base, self.seed)]
-
-
-KINDS = {"tracking": StudyConfig, "identify": IdentifyConfig, "tune": TuneConfig, "sensitivity": SensitivityConfig}
-
-
-RUN_KINDS = ("tracking", "tune", "sensitivity")
-
-
-KIND_SECTIONS = {"tune": "tune", "sensitivity": "sensitivity"}
-"""The section each robustness kind adds to a tracking study (removed for its plain runs)."""
-
-
-def plain_raw(raw):
-    """The raw config as a plain tracking study: without a robustness kind and its section."""
-    kind = raw.get("kind")
-    if kind not in KIND_SECTIONS:
-        return raw
-    return {k: v for k, v in raw.items() if k not in ("kind", KIND_SECTIONS[kind])}
 
 
 class Study:

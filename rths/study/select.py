@@ -28,9 +28,9 @@ EVERY = "*"
 
 def config_keys():
     """The top-level keys of a study (every kind's)."""
-    from .schema import KINDS
+    from .kinds import KINDS
 
-    return {f for model in KINDS.values() for f in model.model_fields}
+    return {f for kind in KINDS.values() for f in kind.Config.model_fields}
 
 
 @dataclass(frozen=True)

@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputFileError
-from .files import read_measured
-from .frf import coherent_band, excited_coherence, phase_delay_ms, segment_length, xcorr_delay
+from ..measured.files import read_measured
+from ..measured.frf import coherent_band, excited_coherence, phase_delay_ms, segment_length, xcorr_delay
 
 MAX_INPUT_DELAY_MS = 50.0
 
@@ -40,8 +40,8 @@ def frf_delay(f, H, coh, band, fs, order, max_nk):
     all-pole one of ``order``: argmin over nk of the relative residual of the linear all-pole fit
     (:func:`rths.identification.fit_frf_allpole`) to H(f) e^{j 2 pi f nk / fs} over the coherent band.
     A pure delay adds a phase linear in f that no all-pole model follows."""
-    from ..identification import fit_frf_allpole
-    from .frf import coherent
+    from ..measured.frf import coherent
+    from .fit import fit_frf_allpole
 
     sel = coherent(f, coh, band) & np.isfinite(H) & (np.abs(H) > 0)
     fk, Hk = f[sel], H[sel]
@@ -61,7 +61,8 @@ def frf_delay(f, H, coh, band, fs, order, max_nk):
 
 def identify_measured(settings, base_dir=None):
     """(data, fits, frf, summary) from ``settings.data``, as :func:`rths.identification.identify`."""
-    from ..identification import (
+    from ..signals import resolve
+    from . import (
         USABLE,
         IdentificationData,
         error_model_x0,
@@ -69,7 +70,6 @@ def identify_measured(settings, base_dir=None):
         frequency_response,
         kfadc_theta0,
     )
-    from ..signals import resolve
 
     spec = settings.data
     path = resolve(spec.path, Path(base_dir) if base_dir is not None else Path("."))
