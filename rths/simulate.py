@@ -104,14 +104,29 @@ def block_histories(block, state, n) -> dict:
     return {col: getattr(state, fname)[:n] for col, fname in block.histories.items()}
 
 
+_RESERVED_HISTORIES = frozenset({"t_s", "d_m", "dc_m", "dm_m", "force_n", "x_m", *FIXED_HISTORIES, "xhat"})
+"""The history table's own columns (rths.run.execute): no block history may take them."""
+
+
 def result_fields(loop, fs):
-    """The TrackingResult fields of a finished loop (its controller's histories included)."""
+    """The TrackingResult fields of a finished loop (the histories its controller declares, and
+    those of a user's other blocks)."""
     n = loop.k_stop
     cblock = dict(loop.blocks)["controller"]
     cstate = loop.states[[role for role, _ in loop.blocks].index("controller")]
     hist = block_histories(cblock, cstate, n)
     fixed = {k: hist.pop(k, np.zeros(n)) for k in FIXED_HISTORIES}
     xhat = hist.pop("xhat", np.zeros((n, 0)))
+    # a user's plant, sensor or substructure keeps its declared histories too (the built-ins'
+    # are the loop's own columns: the frame's floors are vRTHS's ns_floor columns)
+    for (role, block), state in zip(loop.blocks, loop.states):
+        if role == "controller" or block.__module__.startswith("rths."):
+            continue
+        for col, values in block_histories(block, state, n).items():
+            if col in hist or col in _RESERVED_HISTORIES:
+                raise ValueError(f"{role} block {block.name!r}: history column {col!r} is taken (by the "
+                                 f"controller or the loop); expected another name in its histories")
+            hist[col] = values
     culprit = loop.user_culprit()
     reason = REASONS[loop.status] + (f" ({culprit})" if culprit else "")
     if loop.capacity_value == loop.capacity_value:  # a capacity status: the limit and the value in the reason too
@@ -157,8 +172,10 @@ def capacity_limits(plant: PlantParams, comp) -> tuple:
 
 
 def prepare_tracking(d, fs: float, controller: ControllerSpec = NoneController(type="none"),
-                     plant: PlantParams = PlantParams(), substeps: int = 2, sensors=()) -> PreparedRun:
-    """:func:`simulate_tracking`, up to the loop."""
+                     plant: PlantParams = PlantParams(), substeps: int = 2, sensors=(), seed: int | None = None
+                     ) -> PreparedRun:
+    """:func:`simulate_tracking`, up to the loop; ``seed``: the run's seed for its blocks' set-ups
+    (``Context.seed``: a perturbation's sample seed, where the run has one)."""
     d = np.ascontiguousarray(d, dtype=np.float64)
     if d.ndim != 1 or len(d) < 2:
         raise ValueError(f"d: expected a 1-D array of at least 2 samples, found shape {d.shape}")
@@ -167,7 +184,7 @@ def prepare_tracking(d, fs: float, controller: ControllerSpec = NoneController(t
     if fs <= 0 or substeps < 1:
         raise ValueError(f"expected fs > 0 and substeps >= 1, found fs={fs}, substeps={substeps}")
     comp, params = compose(controller, plant, sensors)
-    ctx = Context(float(fs), len(d), int(substeps))
+    ctx = Context(float(fs), len(d), int(substeps), seed)
     return PreparedRun(comp, params, ctx, d, float(plant.stroke_limit), error_limit(plant),
                        lambda loop: TrackingResult(**result_fields(loop, fs)), capacity_limits(plant, comp))
 

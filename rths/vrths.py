@@ -132,7 +132,8 @@ def substructure_block(partitioned: bool):
 
 def prepare_vrths(frame: ShearFrame, ag, fs: float, controller: ControllerSpec = NoneController(type="none"),
                   plant: PlantParams = PlantParams(), substeps: int = 2, integrator: str = "cdm",
-                  bound: float = 1.0, reference: ReferenceResult | None = None, sensors=(), partition=None):
+                  bound: float = 1.0, reference: ReferenceResult | None = None, sensors=(), partition=None,
+                  seed: int | None = None):
     """:func:`simulate_vrths`, up to the loop (a :class:`rths.simulate.PreparedRun`).
 
     The NS floor-1 displacement is the desired displacement of the tracking loop, and the NS
@@ -171,7 +172,7 @@ def prepare_vrths(frame: ShearFrame, ag, fs: float, controller: ControllerSpec =
     block = substructure_block(partition is not None)
     comp, params = compose(controller, plant, sensors, (block, FrameParams()))
     delay = 0 if partition is None else int(partition.force_delay_ticks)
-    ctx = Context(float(fs), N, int(substeps), extra={"recursion": rec, "ag": ag, "bound": bound,
+    ctx = Context(float(fs), N, int(substeps), seed, extra={"recursion": rec, "ag": ag, "bound": bound,
                                                       "force_delay_ticks": delay})
 
     def finish(loop):

@@ -406,3 +406,58 @@ def test_a_setups_state_is_checked_field_by_field_and_signed_by_what_lanes_must_
             state_signature(Block, bad)
         with pytest.raises(TypeError, match=re.escape(message)):
             check_state(Block, bad)
+
+
+SEEDED = '''\
+from typing import NamedTuple
+import numpy as np
+from rths.blocks import ControllerBlock
+
+
+class SeedState(NamedTuple):
+    seen: np.ndarray  # (N,) the set-up's ctx.seed (-1: none), kept as a history
+
+
+class Seeded(ControllerBlock):
+    """d^c = d; its set-up records the seed its context gives it."""
+
+    name = "seeded"
+    State = SeedState
+    histories = {"seed_seen": "seen"}
+
+    @staticmethod
+    def setup(p, ctx):
+        return SeedState(np.full(ctx.n_ticks, -1.0 if ctx.seed is None else float(ctx.seed)))
+
+    @staticmethod
+    def step(s, k, d, dm, f):
+        return d[k]
+'''
+
+
+def test_a_blocks_context_carries_the_runs_sample_seed(tmp_path):
+    """``ctx.seed`` is the run's sample seed in a perturbed study (each sample its own), None in a
+    run without one."""
+    (tmp_path / "seeded.py").write_text(SEEDED)
+    cfg = write(tmp_path, """\
+        study: seeded
+        seed: 11
+        signals: {s: {type: sine, frequency_hz: 1, amplitude_m: 0.002, duration_s: 0.25}}
+        controllers: {mine: {block: seeded.py:Seeded}}
+        save_histories: true
+        perturb:
+          samples: 2
+          params:
+            plant.actuator.m: {dist: normal, rel_std: 0.01}
+        """)
+    r = invoke("run", cfg, "--out", tmp_path / "o", "-q")
+    assert r.exit_code == 0, r.output
+    rows = pd.read_parquet(tmp_path / "o" / "seeded" / "indicators.parquet")
+    seen = {row.seed: pd.read_parquet(tmp_path / "o" / "seeded" / "histories" / f"{row.run_id}.parquet")
+            .seed_seen.unique().tolist() for row in rows.itertuples()}
+    assert len(seen) == 2 and all(v == [float(s)] for s, v in seen.items()), seen
+    from rths.blocks.user import UserBlockSpec, resolve_block
+    from rths.simulate import simulate_tracking
+
+    spec = UserBlockSpec.model_validate(resolve_block({"block": "seeded.py:Seeded"}, "controller", tmp_path))
+    assert (simulate_tracking(np.zeros(64), 1024.0, spec).histories["seed_seen"] == -1.0).all()

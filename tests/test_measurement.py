@@ -2,6 +2,7 @@
 noise, A/D), before any processing in the loop (a filter that feeds the controller only). J1-J9 and
 the ``dm_m`` history come from the recording; J1-J3 of the true piston position are extra columns."""
 
+import re
 import textwrap
 
 import numpy as np
@@ -9,6 +10,7 @@ import pandas as pd
 import pytest
 from helpers import invoke
 
+from rths.blocks.loader import BlockRefError
 from rths.blocks.user import UserBlockSpec, resolve_block
 from rths.controllers import ProposedController
 from rths.indicators import tracking_indicators
@@ -27,6 +29,12 @@ from rths.blocks import BlockParams, SensorBlock
 class LowPassState(NamedTuple):
     a: float
     y: np.ndarray  # (1,) the filter's state
+
+
+class KeptState(NamedTuple):
+    a: float
+    y: np.ndarray
+    out: np.ndarray  # (N,) the filter's output
 
 
 def _setup(p, ctx):
@@ -52,6 +60,25 @@ class LowPassRecorded(LowPass):
 
     name = "low_pass_recorded"
     role = "measurement"
+
+
+class LowPassKept(LowPass):
+    """The processing filter keeping its output as a history (a column of the history table)."""
+
+    name = "low_pass_kept"
+    State = KeptState
+
+    @staticmethod
+    def setup(p, ctx):
+        return KeptState(float(np.exp(-2 * np.pi * 200.0 / ctx.fs)), np.zeros(1), ctx.zeros(ctx.n_ticks))
+
+    histories = {"filtered_m": "out"}
+
+    @staticmethod
+    def measure(s, k, x, f):
+        s.y[0] = s.a * s.y[0] + (1.0 - s.a) * x
+        s.out[k] = s.y[0]
+        return s.y[0], f
 
 
 class Undeclared(SensorBlock):
@@ -97,16 +124,55 @@ def test_a_processing_sensor_changes_the_loop_not_the_recording(filters):
     assert j["j2_nrms_pct"] != j_filtered["j2_nrms_pct"]
 
 
-def test_sensor_roles_are_declared_and_ordered(filters):
+def test_sensor_roles_are_declared_and_ordered(filters, tmp_path):
     d = chirp(0.5)
-    with pytest.raises(TypeError, match=r"filters.py:\d+.*role = \"measurement\".*role = \"processing\""):
-        simulate_tracking(d, FS, sensors=[filters("Undeclared")])
+    role = r"filters.py:\d+.*role = \"measurement\".*role = \"processing\""
+    with pytest.raises(BlockRefError, match=role):  # when a config names it
+        filters("Undeclared")
+    from rths.blocks.user import _digest
+
+    path = tmp_path / "filters.py"  # a spec made without the loader: the composer refuses it too
+    undeclared = UserBlockSpec(type="block", block="filters.py:Undeclared", path=str(path), cls="Undeclared",
+                               sha256=_digest(path))
+    with pytest.raises(TypeError, match=role):
+        simulate_tracking(d, FS, sensors=[undeclared])
     noise = BandLimitedNoise(type="band_limited_noise", seed=1, displacement_power=1e-12)
     with pytest.raises(TypeError, match=r"sensor 1 \('band_limited_noise'\) is a measurement after sensor 0 "
                                         r"\('low_pass'\)"):
         simulate_tracking(d, FS, sensors=[filters("LowPass"), noise])
     ok = simulate_tracking(d, FS, sensors=[noise, filters("LowPass")])  # measurements first: fine
     assert ok.status == "ok" and np.abs(ok.dm - ok.x_true).max() > 0  # the noise is in the recording
+
+
+def test_validate_refuses_a_sensor_that_measures_and_declares_no_role(filters, tmp_path):
+    """The role is checked when the config is loaded: ``rths validate`` says it (exit 2), with the
+    block's file and line and the two roles, before any run."""
+    filters("LowPass")  # writes filters.py beside the config
+    cfg = tmp_path / "norole.yaml"
+    cfg.write_text(textwrap.dedent("""\
+        study: norole
+        signals: {s: {type: sine, frequency_hz: 2, amplitude_m: 0.004, duration_s: 1}}
+        sensors: [{block: filters.py:Undeclared}]
+        controllers: {none: {}}
+        """))
+    r = invoke("validate", cfg)
+    assert r.exit_code == 2, r.output
+    assert re.search(r"norole.yaml:3: sensors.0.*filters.py:\d+.*role = \"measurement\".*role = \"processing\"",
+                     r.output, re.S), r.output
+
+
+def test_a_user_sensor_keeps_its_declared_history(filters):
+    """A sensor's ``histories`` reach the result (and the history table) as a controller's do: the
+    filter's output, against the same recursion in numpy."""
+    d = chirp(0.5)
+    res = simulate_tracking(d, FS, sensors=[filters("LowPassKept")])
+    a = np.exp(-2 * np.pi * 200.0 / FS)
+    x = res.x_true
+    y, twin = 0.0, np.empty(len(x))
+    for k in range(len(x)):
+        y = a * y + (1.0 - a) * x[k]
+        twin[k] = y
+    np.testing.assert_array_equal(res.histories["filtered_m"], twin)
 
 
 def test_true_j_columns_beside_the_recorded_ones(tmp_path):

@@ -257,7 +257,9 @@ def run_lanes(prepared):
     return out
 
 
-_CONTEXT_FIELDS = tuple(f.name for f in fields(Context) if f.name != "extra")
+# what a built-in block's set-up reads of its context (none reads seed: their seeds are parameters,
+# so runs of one perturbation's samples share the built-ins' set-ups)
+_CONTEXT_FIELDS = tuple(f.name for f in fields(Context) if f.name not in ("extra", "seed"))
 
 
 def _lane_setups(roles, ctx, last, reused):

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from ..user_block import USER_BLOCK_TYPE, UserBlockSpec
 from .loader import ENTRY_POINT_GROUP, BlockRefError, load_block_module
-from .protocol import KINDS, Block, state_fields
+from .protocol import KINDS, Block, sensor_role, state_fields
 
 
 def _digest(path: Path) -> str:
@@ -81,6 +81,8 @@ def check_block(cls, kind: str):
     try:
         fields = state_fields(cls)
         fns = cls.functions()
+        if kind == "sensor":
+            sensor_role(cls)  # a sensor that measures says whether its reading is what the lab records
     except TypeError as exc:
         raise BlockRefError(str(exc)) from None
     from .check import check_function

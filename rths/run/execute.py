@@ -79,7 +79,7 @@ def _prepare(p: dict, base_dir: Path, row: dict):
     sensors = [_adapter(SensorSpec).validate_python(x) for x in p.get("sensors", ())]
     if "signal" in p:
         d = _desired(json.dumps(p["signal"], sort_keys=True), fs, str(base_dir), json.dumps(p["plant"], sort_keys=True))
-        return prepare_tracking(d, fs, ctrl, plant, p["substeps"], sensors)
+        return prepare_tracking(d, fs, ctrl, plant, p["substeps"], sensors, p.get("seed"))
     from ..vrths import prepare_vrths
 
     v = p["vrths"]
@@ -94,7 +94,7 @@ def _prepare(p: dict, base_dir: Path, row: dict):
 
         partition = PartitionSpec.model_validate(partition)
     return prepare_vrths(frame, ag, fs, ctrl, plant, p["substeps"], v["integrator"], v["bound_m"], reference,
-                         sensors, partition)
+                         sensors, partition, p.get("seed"))
 
 
 def prepare_run(run: dict, base_dir: Path, row: dict):

@@ -51,7 +51,7 @@ class BandLimitedNoiseBlock(SensorBlock):
 
     @staticmethod
     def setup(params, ctx):
-        seed = params.seed if params.seed is not None else (ctx.seed if ctx.seed is not None else 0)
+        seed = params.seed if params.seed is not None else 0  # a study fills it (rths.study.expand.noise_seed)
         rng = np.random.default_rng(seed)
         rd, rf = params.rms(ctx.fs)
         z = rng.standard_normal(ctx.n_ticks)
