@@ -19,6 +19,7 @@ It measures layouts, not rths's kernels themselves: no plant, a synthetic d^m.
 
 import argparse
 import time
+from pathlib import Path
 
 import numpy as np
 from numba import njit
@@ -143,30 +144,44 @@ def lane_innermost(N, d, dmeas, w, An, Bn, Cn, z, zn, xhat, P, h, Ph, S, R, kp, 
             for m in range(8):
                 xh[k, j, m] = xhat[j, m]
 
+FIELDS = ("im_w", "L", "q", "R", "regressor", "pi", "kp", "ki", "integral_step", "An", "Bn", "Cn", "z", "z_next",
+          "xhat", "P", "h", "Ph", "S", "dc", "dff", "r", "da", "dfb", "xhat_hist", "work")
+"""The AemState fields the driver takes, in this order (the generated step names those it uses)."""
+
+
 def _generated(q, n, nw):
     """rths's own step generated for these sizes (``aem_lanes.step_source``, regressor ahead) and
-    a driver that runs it over every tick: ``drive(N, d, dmeas, dm_tick, alive, dc_out, *fields)``."""
+    a driver that runs it over every tick: ``drive(N, d, dmeas, dm_tick, alive, dc_out, *fields)``,
+    calling ``start``, ``step`` and ``finish`` with the fields each names, as the lane loop does
+    (:func:`rths.blocks.compose.variant_arguments`)."""
+    import importlib.util
+    import tempfile
+
+    from rths.blocks.compose import variant_arguments
     from rths.blocks.kernels.aem_lanes import generated_step
-    from rths.blocks.loader import load_block_module
 
     name, path = generated_step(q, n, nw, False)
-    mod = load_block_module(path, name)
-    start, step, finish = mod.start, mod.step, mod.finish
-
-    @njit(cache=False, _nrt=False)
-    def drive(N, d, dmeas, dm_tick, alive, dc_out, im_w, L, q_, R, regressor, pi, kp, ki, istep, An, Bn, Cn, z,
-              z_next, xhat, P, h, Ph, S, dc, dff, r, da, dfb, xhat_hist, work):
-        start(im_w, L, q_, R, regressor, pi, kp, ki, istep, An, Bn, Cn, z, z_next, xhat, P, h, Ph, S, dc, dff, r, da,
-              dfb, xhat_hist, work)
-        for k in range(N):
-            for j in range(8):
-                dm_tick[j] = dmeas[k, j]
-            step(k, d, dm_tick, dm_tick, alive, dc_out, im_w, L, q_, R, regressor, pi, kp, ki, istep, An, Bn, Cn, z,
-                 z_next, xhat, P, h, Ph, S, dc, dff, r, da, dfb, xhat_hist, work)
-        finish(im_w, L, q_, R, regressor, pi, kp, ki, istep, An, Bn, Cn, z, z_next, xhat, P, h, Ph, S, dc, dff, r, da,
-               dfb, xhat_hist, work)
-
-    return drive
+    calls = variant_arguments((name, path), FIELDS)  # the loop's names: c_FIELD, c_FIELD_flat
+    flat = sorted({a for names in calls.values() for a in names if a.endswith("_flat")})
+    args = ", ".join(f"c_{f}" for f in FIELDS)
+    src = "\n".join([
+        "from numba import njit", "from rths.blocks.loader import load_block_module",
+        f"_kc = load_block_module({path!r}, {name!r})", "",
+        "@njit(cache=False, _nrt=False)",
+        f"def drive(N, d, dmeas, dm_tick, alive, dc_out, {args}):",
+        *[f"    {a} = {a[:-5]}.reshape({a[:-5]}.size)" for a in flat],
+        f"    _kc.start({', '.join(calls['start'])})",
+        "    for k in range(N):",
+        "        for j in range(8):",
+        "            dm_tick[j] = dmeas[k, j]",
+        f"        _kc.step(k, d, dm_tick, dm_tick, alive, dc_out, {', '.join(calls['step'])})",
+        f"    _kc.finish({', '.join(calls['finish'])})", ""])
+    folder = Path(tempfile.mkdtemp(prefix="rths-probe-"))
+    (folder / "probe_drive.py").write_text(src)
+    spec = importlib.util.spec_from_file_location("probe_drive", folder / "probe_drive.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod.drive
 
 
 def main():
