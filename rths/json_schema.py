@@ -87,13 +87,11 @@ def config_schema() -> dict:
     from pydantic.json_schema import models_json_schema
 
     from .controllers import CONTROLLER_TYPES
-    from .study.kinds.identify import IdentifyConfig
-    from .study.kinds.sensitivity import SensitivityConfig
-    from .study.kinds.tune import TuneConfig
-    from .study.schema import StudyConfig
+    from .study.kinds import KINDS
 
-    _, generated = models_json_schema([(StudyConfig, "validation"), (IdentifyConfig, "validation"),
-                                       (TuneConfig, "validation"), (SensitivityConfig, "validation")])
+    # every kind's model, from the registry: tracking's (StudyConfig), the other kinds of runs
+    # (a tracking study with a section: tune, sensitivity) and the kinds of something else (identify)
+    _, generated = models_json_schema([(kind.Config, "validation") for kind in KINDS.values()])
     defs = generated["$defs"]
     _user_blocks_as_written(defs)
     forms, selected = _reference_forms()
@@ -128,22 +126,25 @@ def config_schema() -> dict:
         ctrl_prop["properties"][t] = {"anyOf": [{"type": "null"}, {"$ref": f"#/$defs/{d_name}_untyped"}, typed]}
     ctrl_prop["description"] = ("NAME: controller; `type` may be omitted when NAME is a type "
                                 f"({', '.join(CONTROLLER_TYPES)})")
-    for robust in ROBUST_KINDS.values():  # the same controllers in a tune or sensitivity study
+    run_kinds, other_kinds = _kinds()
+    for robust in run_kinds.values():  # the same controllers in a tune or sensitivity study
         defs[robust]["properties"]["controllers"] = copy.deepcopy(ctrl_prop)
 
     # a multi-study file: defaults merged into every study
     defs["StudyConfig_partial"] = _partial(study, keep=("study",))
-    defs["IdentifyConfig_partial"] = _partial(defs["IdentifyConfig"], keep=("study", "kind"))
-    is_identify = _is_kind("identify")
-    for kind, robust in ROBUST_KINDS.items():
+    for other in other_kinds.values():
+        defs[f"{other}_partial"] = _partial(defs[other], keep=("study", "kind"))
+    for kind, robust in run_kinds.items():
         defs[f"{robust}_partial"] = _partial(defs[robust], keep=("study", "kind", kind))
-    study_item = {"if": is_identify, "then": {"$ref": "#/$defs/IdentifyConfig_partial"},
-                  "else": _robust_or({"$ref": "#/$defs/StudyConfig_partial"}, "_partial")}
+    study_item = _kinds_or(other_kinds, _kinds_or(run_kinds, {"$ref": "#/$defs/StudyConfig_partial"}, "_partial"),
+                           "_partial")
     defaults = _partial(study)
-    defaults["properties"] = {**copy.deepcopy(defs["IdentifyConfig"]["properties"]), **defaults["properties"]}
-    for kind, robust in ROBUST_KINDS.items():
-        defaults["properties"][kind] = copy.deepcopy(defs[robust]["properties"][kind])
-    defaults["properties"]["kind"] = {"enum": ["tracking", "identify", *ROBUST_KINDS], "type": "string"}
+    for other in other_kinds.values():
+        defaults["properties"] = {**copy.deepcopy(defs[other]["properties"]), **defaults["properties"]}
+    for kind, robust in run_kinds.items():
+        if kind in defs[robust]["properties"]:  # its section
+            defaults["properties"][kind] = copy.deepcopy(defs[robust]["properties"][kind])
+    defaults["properties"]["kind"] = {"enum": ["tracking", *other_kinds, *run_kinds], "type": "string"}
     defaults["properties"].pop("study", None)
     defaults["title"] = "Defaults"
     defaults["description"] = "settings merged into every study of the file (a study's own keys win)"
@@ -166,8 +167,7 @@ def config_schema() -> dict:
                        "(kind: sensitivity) or a multi-study file (studies: [...]).",
         "if": {"required": ["studies"]},
         "then": {"$ref": "#/$defs/StudyFile"},
-        "else": {"if": is_identify, "then": {"$ref": "#/$defs/IdentifyConfig"},
-                 "else": _robust_or({"$ref": "#/$defs/StudyConfig"})},
+        "else": _kinds_or(other_kinds, _kinds_or(run_kinds, {"$ref": "#/$defs/StudyConfig"})),
         "$defs": dict(sorted(defs.items())),
     }
     schema = _to_draft7(schema)
@@ -175,18 +175,26 @@ def config_schema() -> dict:
     return schema
 
 
-ROBUST_KINDS = {"tune": "TuneConfig", "sensitivity": "SensitivityConfig"}
+def _kinds():
+    """({kind: its model's name} of the kinds of runs besides tracking, {kind: model name} of the
+    others), from the registry (rths.study.kinds)."""
+    from .study.kinds import KINDS
+
+    runs = {k.name: k.Config.__name__ for k in KINDS.values() if k.runs_study and k.name != "tracking"}
+    other = {k.name: k.Config.__name__ for k in KINDS.values() if not k.runs_study}
+    return runs, other
 
 
 def _is_kind(kind):
     return {"required": ["kind"], "properties": {"kind": {"const": kind}}}
 
 
-def _robust_or(otherwise, suffix=""):
-    """``if kind: tune then TuneConfig else if kind: sensitivity ... else otherwise``."""
+def _kinds_or(kinds, otherwise, suffix=""):
+    """``if kind: tune then TuneConfig else if kind: sensitivity ... else otherwise`` for ``kinds``
+    ({kind: model name}), in their order."""
     node = otherwise
-    for kind, robust in reversed(list(ROBUST_KINDS.items())):
-        node = {"if": _is_kind(kind), "then": {"$ref": f"#/$defs/{robust}{suffix}"}, "else": node}
+    for kind, model in reversed(list(kinds.items())):
+        node = {"if": _is_kind(kind), "then": {"$ref": f"#/$defs/{model}{suffix}"}, "else": node}
     return node
 
 

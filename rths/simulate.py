@@ -14,6 +14,7 @@ from .blocks.protocol import Context
 from .blocks.run import run_composition
 from .blocks.user import block_of
 from .controllers import ControllerSpec, NoneController
+from .model_base import DEFAULT_SUBSTEPS
 from .plant import PlantParams
 from .status import REASONS, RUN_STATUS, LoopStatus, RunStatus
 
@@ -172,8 +173,8 @@ def capacity_limits(plant: PlantParams, comp) -> tuple:
 
 
 def prepare_tracking(d, fs: float, controller: ControllerSpec = NoneController(type="none"),
-                     plant: PlantParams = PlantParams(), substeps: int = 2, sensors=(), seed: int | None = None
-                     ) -> PreparedRun:
+                     plant: PlantParams = PlantParams(), substeps: int = DEFAULT_SUBSTEPS, sensors=(),
+                     seed: int | None = None) -> PreparedRun:
     """:func:`simulate_tracking`, up to the loop; ``seed``: the run's seed for its blocks' set-ups
     (``Context.seed``: a perturbation's sample seed, where the run has one)."""
     d = np.ascontiguousarray(d, dtype=np.float64)
@@ -190,7 +191,8 @@ def prepare_tracking(d, fs: float, controller: ControllerSpec = NoneController(t
 
 
 def simulate_tracking(d, fs: float, controller: ControllerSpec = NoneController(type="none"),
-                      plant: PlantParams = PlantParams(), substeps: int = 2, sensors=()) -> TrackingResult:
+                      plant: PlantParams = PlantParams(), substeps: int = DEFAULT_SUBSTEPS,
+                      sensors=()) -> TrackingResult:
     """Track the desired displacement ``d`` [m] at ``fs`` [Hz] through the plant.
 
     Parameters

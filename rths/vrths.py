@@ -16,6 +16,7 @@ import numpy as np
 from .blocks.kernels import frame as KF
 from .controllers import ControllerSpec, NoneController
 from .ground_motions import ANALYTIC_RECORD_SPECS, load_record, on_grid, resample, scale_by, scale_to_pga
+from .model_base import DEFAULT_SUBSTEPS
 from .plant import PlantParams, plant_consts
 from .simulate import TrackingResult, block_histories, capacity_limits, compose, error_limit, result_fields
 from .status import REASONS, RUN_STATUS, LoopStatus, RunStatus
@@ -91,7 +92,8 @@ class ReferenceResult:
 
 
 def simulate_reference(frame: ShearFrame, ag, fs: float, plant: PlantParams = PlantParams(),
-                       integrator: str = "cdm", substeps: int = 2, bound: float = 1.0) -> ReferenceResult:
+                       integrator: str = "cdm", substeps: int = DEFAULT_SUBSTEPS,
+                       bound: float = 1.0) -> ReferenceResult:
     """The reference structure under ``ag`` [m/s^2 at t_k]: the damper model of ``plant``
     (with its current, or none when the damper is disabled) driven by floor 1."""
     ag = np.ascontiguousarray(ag, dtype=np.float64)
@@ -131,7 +133,7 @@ def substructure_block(partitioned: bool):
 
 
 def prepare_vrths(frame: ShearFrame, ag, fs: float, controller: ControllerSpec = NoneController(type="none"),
-                  plant: PlantParams = PlantParams(), substeps: int = 2, integrator: str = "cdm",
+                  plant: PlantParams = PlantParams(), substeps: int = DEFAULT_SUBSTEPS, integrator: str = "cdm",
                   bound: float = 1.0, reference: ReferenceResult | None = None, sensors=(), partition=None,
                   seed: int | None = None):
     """:func:`simulate_vrths`, up to the loop (a :class:`rths.simulate.PreparedRun`).
@@ -189,7 +191,7 @@ def prepare_vrths(frame: ShearFrame, ag, fs: float, controller: ControllerSpec =
 
 
 def simulate_vrths(frame: ShearFrame, ag, fs: float, controller: ControllerSpec = NoneController(type="none"),
-                   plant: PlantParams = PlantParams(), substeps: int = 2, integrator: str = "cdm",
+                   plant: PlantParams = PlantParams(), substeps: int = DEFAULT_SUBSTEPS, integrator: str = "cdm",
                    bound: float = 1.0, reference: ReferenceResult | None = None, sensors=(),
                    partition=None) -> VrthsResult:
     """Virtual RTHS of ``frame`` under the ground acceleration ``ag`` (sampled at ``fs``); see

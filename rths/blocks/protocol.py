@@ -83,7 +83,7 @@ from typing import Any, ClassVar, TypeVar, cast
 import numpy as np
 from pydantic import BaseModel
 
-from ..model_base import STRICT_MODEL
+from ..model_base import DEFAULT_SUBSTEPS, STRICT_MODEL
 
 KINDS = ("controller", "plant", "substructure", "sensor")
 
@@ -164,7 +164,7 @@ class Context:
 
     fs: float  # controller rate [Hz]
     n_ticks: int  # N
-    substeps: int = 2  # the study's plant sub-steps per tick
+    substeps: int = DEFAULT_SUBSTEPS  # the study's plant sub-steps per tick
     seed: int | None = None  # the run's random seed (sensor noise), when it has one
     extra: dict[str, Any] = field(default_factory=dict)  # kind-specific inputs (a substructure's ground motion ...)
     channels: int = 1  # the loop's channels (actuators): a vector block's port length

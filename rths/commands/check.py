@@ -9,6 +9,7 @@ from typing import Annotated
 
 import typer
 
+from ..model_base import DEFAULT_SAMPLE_RATE_HZ
 from ..results.baseline import update_baseline
 from ..results.check import (
     _PROBLEM,
@@ -16,7 +17,6 @@ from ..results.check import (
     CHANGED,
     DEFAULT_ATOL,
     DEFAULT_RTOL,
-    DEFAULT_SAMPLE_RATE_HZ,
     J1_COLUMN,
     J1_SAMPLES,
     MAX_OFFENDERS,

@@ -20,6 +20,7 @@ import math
 
 import numpy as np
 
+from ..model_base import DEFAULT_SAMPLE_RATE_HZ
 from .motion import GroundMotion, grid_count, rate_and_padding
 from .synthetic import MAX_SYNTHETIC_SAMPLES
 
@@ -36,7 +37,7 @@ MAX_ANALYTIC_SAMPLES = 20_000_000
 """An analytic record sampled at f_s has at most this many samples (a study's run has at most
 ``rths.study.expand.MAX_TICKS``, the same number, and says so with the record's name first)."""
 
-DEFAULT_RATE_HZ = 1024.0
+DEFAULT_RATE_HZ = DEFAULT_SAMPLE_RATE_HZ  # an analytic record's f_s when none is given
 """The rate :func:`rths.ground_motions.load_record` samples an analytic record at when it is not
 given one: the default ``sample_rate_hz`` of a study (what ``duration``/PGA listings show)."""
 

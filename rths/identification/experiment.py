@@ -11,6 +11,7 @@ from ..blocks.kernels.kalman import kf_pass
 from ..blocks.kernels.open_loop import run_open_loop
 from ..controllers import NoneController
 from ..indicators import IndicatorSettings, tracking_indicators
+from ..model_base import DEFAULT_SUBSTEPS
 from ..plant import PlantParams, plant_consts
 from ..signals import ChirpSignal, SineSignal
 from ..simulate import simulate_tracking
@@ -35,7 +36,7 @@ class IdentificationData:
 
 
 def run_identification_test(sig: ChirpSignal, fs: float, plant: PlantParams = PlantParams(),
-                            substeps: int = 2, input_mode: str = "continuous") -> IdentificationData:
+                            substeps: int = DEFAULT_SUBSTEPS, input_mode: str = "continuous") -> IdentificationData:
     """Drive the open-loop plant with ``sig``; the input is continuous or held (ZOH).
 
     ``held``: the samples are held over each tick by the composed loop with the ``none``
@@ -96,7 +97,7 @@ def kfadc_theta0(u, y, q=4, spacing=1):
     return list(map(float, np.linalg.lstsq(H, z, rcond=None)[0]))
 
 
-def delay_by_correlation(test: DelayTest, fs, plant=PlantParams(), substeps=2):
+def delay_by_correlation(test: DelayTest, fs, plant=PlantParams(), substeps=DEFAULT_SUBSTEPS):
     """Uncompensated delay (J1, ms) and its parabolic refinement, on a sine with ZOH commands."""
     sig = SineSignal(type="sine", frequency_hz=test.frequency_hz, amplitude_m=test.amplitude_m,
                      duration_s=test.duration_s)
@@ -115,8 +116,8 @@ def delay_by_correlation(test: DelayTest, fs, plant=PlantParams(), substeps=2):
     return j1, float(1e3 * (h + frac) / fs)
 
 
-def identify(settings: IdentificationSettings, fs: float, plant: PlantParams = PlantParams(), substeps: int = 2,
-             base_dir=None):
+def identify(settings: IdentificationSettings, fs: float, plant: PlantParams = PlantParams(),
+             substeps: int = DEFAULT_SUBSTEPS, base_dir=None):
     """Run the whole offline procedure; returns (data, fits, frf, summary dict).
 
     With ``settings.data`` the test is a measured file (relative paths from ``base_dir``) and the

@@ -62,6 +62,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ..columns import MEASUREMENT_COLUMNS
+from ..model_base import DEFAULT_SAMPLE_RATE_HZ
 from ..status import RunStatus
 from .layout import INDICATORS_FILE
 
@@ -72,7 +73,6 @@ DEFAULT_RTOL = 1e-6
 """Relative tolerance of every indicator but J1."""
 DEFAULT_ATOL = 1e-9
 """Absolute tolerance of every indicator but J1 (in the column's unit)."""
-DEFAULT_SAMPLE_RATE_HZ = 1024.0
 """f_s for J1's one-sample tolerance when neither the run file nor the metadata gives one."""
 J1_COLUMN = "j1_delay_ms"
 J1_SAMPLES = 1.0

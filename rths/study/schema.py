@@ -16,7 +16,7 @@ from ..controllers import ControllerSpec
 from ..dotted import DottedKeyError, _list_index, dotted_value
 from ..ground_motions import RecordSpec
 from ..indicators import IndicatorSettings
-from ..model_base import STRICT_MODEL
+from ..model_base import DEFAULT_SAMPLE_RATE_HZ, DEFAULT_SUBSTEPS, STRICT_MODEL
 from ..plant import PlantParams
 from ..robust.settings import INDICATOR_PATTERN
 from ..sensors import SensorSpec
@@ -151,8 +151,8 @@ class _RunStudy(BaseModel):
 
     study: str = Field(pattern=NAME_PATTERN, description="name; results go to DIR/<study>/")
     description: str = ""
-    sample_rate_hz: float = Field(1024.0, gt=0, description="controller rate f_s [Hz]")
-    substeps: int = Field(2, ge=1, le=4096,
+    sample_rate_hz: float = Field(DEFAULT_SAMPLE_RATE_HZ, gt=0, description="controller rate f_s [Hz]")
+    substeps: int = Field(DEFAULT_SUBSTEPS, ge=1, le=4096,
                           description="RK4 plant sub-steps per controller tick (default measured, README)")
     plant: PlantParams = PlantParams()
     indicators: IndicatorSettings = IndicatorSettings()

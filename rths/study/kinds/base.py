@@ -29,8 +29,9 @@ class StudyKind:
     section: ClassVar[str | None] = None
 
     def plain_raw(self, raw: dict[str, Any]) -> dict[str, Any]:
-        """The raw config as a plain tracking study: without the kind and its section."""
-        if self.section is None:
+        """The raw config as a plain tracking study (what its runs are, and what each sweep point is
+        validated as): without the kind and its section."""
+        if "kind" not in raw and self.section not in raw:
             return raw
         return {k: v for k, v in raw.items() if k not in ("kind", self.section)}
 

@@ -9,7 +9,7 @@ from pydantic import BaseModel, Field
 
 from ... import __version__
 from ...identification.settings import IdentificationSettings
-from ...model_base import STRICT_MODEL
+from ...model_base import DEFAULT_SAMPLE_RATE_HZ, DEFAULT_SUBSTEPS, STRICT_MODEL
 from ...plant import PlantParams
 from ..expand import MAX_TICKS
 from ..locations import _line_of, _where
@@ -25,8 +25,8 @@ class IdentifyConfig(BaseModel):
     study: str = Field(pattern=NAME_PATTERN)
     kind: Literal["identify"]
     description: str = ""
-    sample_rate_hz: float = Field(1024.0, gt=0)
-    substeps: int = Field(2, ge=1, le=4096)
+    sample_rate_hz: float = Field(DEFAULT_SAMPLE_RATE_HZ, gt=0)
+    substeps: int = Field(DEFAULT_SUBSTEPS, ge=1, le=4096)
     plant: PlantParams = PlantParams()
     identification: IdentificationSettings = IdentificationSettings()
 
