@@ -29,8 +29,8 @@ kernel time, interleaved round by round with the vRTHS loop of ``scripts/closed_
 
 Ensembles: 256 perturbed 20 s runs in ensemble mode against the single-run loop and the C
 yardstick (``ensemble_benchmark``), and on the benchmark plant against both
-(``ensemble_benchmark_silva2020``); a user's block against the same arithmetic by hand, and its
-cold compile and warm cache load (``plugin_benchmark``).
+(``ensemble_benchmark_silva2020``); a user's block against the same arithmetic by hand, in an
+ensemble against its own single runs, and its cold compile and warm cache load (``plugin_benchmark``).
 
 usage: python scripts/bench.py [--repeats N] [--quick] [--json PATH] [--sweep-only] [--sweep-runs N] [--ensemble-only]
 """
@@ -502,8 +502,41 @@ def plugin_benchmark(repeats=5):
         for _ in range(2):
             out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, check=True)
             loads.append(float(out.stdout.strip().splitlines()[-1]))
+    ens = _plugin_ensemble(spec, repeats=max(2, repeats // 2))
     return {"block_s": min(t_block), "hand_s": min(t_hand), "ratio": min(t_block) / min(t_hand), "identical": same,
-            "cold_first_run_s": loads[0], "warm_first_run_s": loads[1]}
+            "cold_first_run_s": loads[0], "warm_first_run_s": loads[1], **ens}
+
+
+def _plugin_ensemble(spec, runs=128, duration_s=ENSEMBLE_S, chunk=64, repeats=2):
+    """The user block in an ensemble: ``runs`` perturbed 20 s runs (moving mass and damper current
+    drawn per run, as :func:`ensemble_benchmark`) in batches of ``chunk`` against the same runs one
+    at a time, best of ``repeats`` each, interleaved; and whether every lane's d^m equals its
+    single run's."""
+    from rths.blocks.ensemble import run_lanes
+    from rths.plant import PlantParams
+    from rths.signals import ChirpSignal
+    from rths.simulate import prepare_tracking
+
+    d = ChirpSignal(type="chirp", f0_hz=0.1, f1_hz=10.0, amplitude_m=5e-3, duration_s=duration_s).generate(FS)
+    rng = np.random.default_rng(2026)
+    plants = [PlantParams(actuator={"m": float(rng.normal(80.0, 8.0))}, damper={"i": float(rng.uniform(0.0, 1.0))})
+              for _ in range(runs)]
+    prepared = [prepare_tracking(d, FS, spec, p, N_SUB) for p in plants]
+    run_lanes(prepared[:chunk])  # compile / load
+    prepared[0].run()
+    t_lanes, t_single = [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for i in range(0, runs, chunk):
+            run_lanes(prepared[i:i + chunk])
+        t_lanes.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        singles = [pr.run() for pr in prepared]
+        t_single.append(time.perf_counter() - t0)
+    lanes = [r for i in range(0, runs, chunk) for r in run_lanes(prepared[i:i + chunk])]
+    same = all(np.array_equal(pr.finish(lo).dm, si.dm) for pr, lo, si in zip(prepared, lanes, singles))
+    return {"ensemble_runs": runs, "ensemble_s": min(t_lanes), "single_runs_s": min(t_single),
+            "ensemble_vs_single": min(t_single) / min(t_lanes), "ensemble_identical": same}
 
 
 def print_plugin(pl):
@@ -514,6 +547,9 @@ def print_plugin(pl):
         ("ratio block / hand-written", f"{pl['ratio']:.2f}", ""),
         ("first run, cold (compile)", f"{pl['cold_first_run_s']:.2f} s", "new process, empty cache"),
         ("first run, warm (cache load)", f"{pl['warm_first_run_s']:.2f} s", "second process, same cache"),
+        ("in an ensemble / its single runs", f"{pl['ensemble_vs_single']:.2f}",
+         f"{pl['ensemble_runs']} perturbed 20 s runs: {pl['ensemble_s']:.2f} s against {pl['single_runs_s']:.2f} s; "
+         f"every lane's d^m equals its single run's: {pl['ensemble_identical']}; target >= 2"),
     ]:
         print(f"  {name:<32}  {val:>14}  {note}")
 
