@@ -14,21 +14,16 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from ..errors import ConfigError
+from ..study.locations import _line_of
 
 FLAG = "flag"
 
 
 def _where(source, line):
+    # a flag's location is its name (``--units``); a study config's is rths.study.locations._where
     if isinstance(line, str):
         return line
     return f"{source}:{line}" if line else source
-
-
-def _line_of(lines, path):
-    for n in range(len(path), 0, -1):
-        if path[:n] in lines:
-            return lines[path[:n]]
-    return None
 
 
 def set_dotted(data: dict, dotted, value):
