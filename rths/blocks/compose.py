@@ -146,7 +146,7 @@ def lane_kinds(block):
 def lanes_possible(comp) -> bool:
     """Whether every block's State can be stacked over lanes (see :func:`lane_kinds`); a vector loop's
     cannot (yet: its runs go one at a time)."""
-    if getattr(comp, "channels", None) is not None:
+    if getattr(comp, "vector_loop", None) is not None:
         return False
     return all(lane_kinds(b) is not None for _, b in comp.roles())
 
@@ -278,16 +278,23 @@ def _tick(comp, aliases, stop, lane=None, d_name="d"):
 def measuring_sensors(comp):
     """([(i, sensor)] of the measurement sensors that define ``measure``, [(i, sensor)] of the
     processing ones), in the list's order; a measurement after a processing sensor is an error (the
-    recorded reading would hold the processing)."""
+    recorded reading would hold the processing). A sensor may be a tuple of one block per channel
+    (rths.blocks.vector), whose blocks share one role."""
     from .protocol import sensor_role
 
     recorded, processing = [], []
     for i, b in enumerate(comp.sensors):
-        role = sensor_role(b)
+        members = b if isinstance(b, tuple) else (b,)
+        roles = {sensor_role(m) for m in members} - {None}  # (None: a channel's block that does not measure)
+        if len(roles) > 1:
+            raise TypeError(f"sensors: sensor {i} mixes measurement and processing blocks across its channels; "
+                            f"expected one role")
+        role, name = (roles.pop() if roles else None), members[0].name
         if role == "measurement":
             if processing:
                 j, first = processing[0]
-                raise TypeError(f"sensors: sensor {i} ({b.name!r}) is a measurement after sensor {j} ({first.name!r}), "
+                first_name = (first[0] if isinstance(first, tuple) else first).name
+                raise TypeError(f"sensors: sensor {i} ({name!r}) is a measurement after sensor {j} ({first_name!r}), "
                                 f"which is processing; expected the measurements first (what the lab records), then "
                                 f"the processing that feeds the controller")
             recorded.append((i, b))

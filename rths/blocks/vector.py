@@ -25,9 +25,17 @@ from typing import Any
 import numpy as np
 
 from ..status import LoopStatus
-from .compose import CULPRIT_CONTROLLER, CULPRIT_LOOP, CULPRIT_PLANT, CULPRIT_SENSOR0, CULPRIT_SUBSTRUCTURE, _code
+from .compose import (
+    CULPRIT_CONTROLLER,
+    CULPRIT_LOOP,
+    CULPRIT_PLANT,
+    CULPRIT_SENSOR0,
+    CULPRIT_SUBSTRUCTURE,
+    _code,
+    measuring_sensors,
+)
 from .inline import inline_function
-from .protocol import CHANNELS, FUNCTIONS, Block, Context, sensor_role, state_fields
+from .protocol import CHANNELS, FUNCTIONS, Block, Context, state_fields
 from .run import BlockRunError, LoopResult, _setup, capacity_array
 from .status import CAP_FORCE, CAP_STROKE, CAP_VALUE, CAP_VELOCITY
 from .wiring import check_channels, check_wiring
@@ -157,14 +165,7 @@ def vector_loop_source(comp: VectorComposition, aliases: dict[str, str]) -> list
     # 1-3: the plant's output, the measurement sensors, what is recorded, the processing sensors
     tick += call("plant", "output", {}, ("x_true", "f_true"))
     tick += ["x_meas[:] = x_true", "f_meas[:] = f_true"]
-    roles = {i: {sensor_role(b) for b in _members(slot)} - {None} for i, slot in sensors}
-    if any(len(r) > 1 for r in roles.values()):
-        raise TypeError("sensors: a per-channel sensor slot mixes measurement and processing blocks")
-    recorded = [i for i, r in roles.items() if r == {"measurement"}]
-    processing = [i for i, r in roles.items() if r == {"processing"}]
-    if processing and any(i > processing[0] for i in recorded):  # the one-channel loop's rule
-        raise TypeError("sensors: a measurement after a processing sensor; expected the measurements first "
-                        "(what the lab records), then the processing that feeds the controller")
+    recorded, processing = ([i for i, _ in group] for group in measuring_sensors(comp))  # the one-channel rule
     for i in recorded:
         tick += call(f"sensor {i}", "measure", {"k": "k", "x": "x_meas", "f": "f_meas"}, ("x_meas", "f_meas"))
     tick += ["dm[k, :] = x_meas", "force[k, :] = f_meas", "x_rec[:] = x_meas"]
